@@ -1,0 +1,158 @@
+//! Rays and self-intersection avoidance.
+//!
+//! Embree does nothing against a ray re-hitting the surface it leaves. We move the origin off the
+//! surface along the geometric normal by an amount proportional to the floating-point spacing of
+//! the hit point (Wächter & Binder, "A Fast and Robust Method for Avoiding Self-Intersection", Ray
+//! Tracing Gems ch. 6, 2019): a fixed number of ULPs per component, and a small absolute offset near
+//! the origin where ULPs vanish. The offset therefore scales with the point's magnitude, so the same
+//! scene at scale 1e-3 and 1e5 behaves alike. Shadow rays offset *both* ends and stop just short of
+//! the offset target.
+
+use glam::Vec3;
+
+/// A ray segment `origin + t·dir`, `t ∈ [t_min, t_max]`. `dir` need not be unit length; `t` is in
+/// units of `dir`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ray {
+    /// Start point.
+    pub origin: Vec3,
+    /// Direction (any non-zero length).
+    pub dir: Vec3,
+    /// Start of the segment.
+    pub t_min: f32,
+    /// End of the segment (`f32::INFINITY` for an unbounded ray).
+    pub t_max: f32,
+}
+
+/// Fraction of a shadow segment left out at its far end: the target surface itself must not count
+/// as an occluder. Both ends are already offset off their surfaces, so this only has to absorb the
+/// rounding of the intersection distance (Embree reports t = 2.9999998 for a triangle at 3).
+const SHADOW_END: f32 = 1.0 - 1.0 / 65536.0;
+
+impl Ray {
+    /// An unbounded ray from `origin` along `dir`.
+    pub fn new(origin: Vec3, dir: Vec3) -> Self {
+        Ray {
+            origin,
+            dir,
+            t_min: 0.0,
+            t_max: f32::INFINITY,
+        }
+    }
+
+    /// A ray leaving surface point `p` (geometric normal `ng`) in direction `dir`; the origin is
+    /// offset to the side of the surface `dir` points to (the far side for transmission).
+    pub fn spawn(p: Vec3, ng: Vec3, dir: Vec3) -> Self {
+        Ray::new(offset_ray_origin(p, ng, dir), dir)
+    }
+
+    /// A ray leaving `p` in direction `dir`, ending at distance `t_max` (in units of `dir`).
+    pub fn spawn_bounded(p: Vec3, ng: Vec3, dir: Vec3, t_max: f32) -> Self {
+        Ray {
+            t_max,
+            ..Ray::spawn(p, ng, dir)
+        }
+    }
+
+    /// Shadow segment from surface point `p` (normal `ng`) to `target`, which lies on a surface
+    /// with normal `ng_target` (or is a point light: pass `None`). Both ends are offset toward each
+    /// other's side, and the segment stops just short of the offset target.
+    pub fn shadow(p: Vec3, ng: Vec3, target: Vec3, ng_target: Option<Vec3>) -> Self {
+        let origin = offset_ray_origin(p, ng, target - p);
+        let end = match ng_target {
+            Some(n) => offset_ray_origin(target, n, p - target),
+            None => target,
+        };
+        Ray {
+            origin,
+            dir: end - origin,
+            t_min: 0.0,
+            t_max: SHADOW_END,
+        }
+    }
+
+    /// Point at parameter `t`.
+    #[inline]
+    pub fn at(&self, t: f32) -> Vec3 {
+        self.origin + self.dir * t
+    }
+}
+
+/// Wächter–Binder origin offset: `p` moved off its surface (geometric normal `ng`) to the side that
+/// `dir` points to.
+pub fn offset_ray_origin(p: Vec3, ng: Vec3, dir: Vec3) -> Vec3 {
+    // Constants from the chapter: below `ORIGIN` in magnitude ULPs become too small, so a fixed
+    // offset of `FLOAT_SCALE` is used; elsewhere the offset is `INT_SCALE` ULPs along n.
+    const ORIGIN: f32 = 1.0 / 32.0;
+    const FLOAT_SCALE: f32 = 1.0 / 65536.0;
+    const INT_SCALE: f32 = 256.0;
+
+    let n = if ng.dot(dir) < 0.0 { -ng } else { ng };
+    let of_i = [
+        (INT_SCALE * n.x) as i32,
+        (INT_SCALE * n.y) as i32,
+        (INT_SCALE * n.z) as i32,
+    ];
+    let shift = |p: f32, of: i32| -> f32 {
+        let bits = p.to_bits() as i32;
+        let moved = if p < 0.0 {
+            bits.wrapping_sub(of)
+        } else {
+            bits.wrapping_add(of)
+        };
+        f32::from_bits(moved as u32)
+    };
+    let p_i = Vec3::new(
+        shift(p.x, of_i[0]),
+        shift(p.y, of_i[1]),
+        shift(p.z, of_i[2]),
+    );
+    Vec3::new(
+        if p.x.abs() < ORIGIN {
+            p.x + FLOAT_SCALE * n.x
+        } else {
+            p_i.x
+        },
+        if p.y.abs() < ORIGIN {
+            p.y + FLOAT_SCALE * n.y
+        } else {
+            p_i.y
+        },
+        if p.z.abs() < ORIGIN {
+            p.z + FLOAT_SCALE * n.z
+        } else {
+            p_i.z
+        },
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn offset_moves_to_the_side_of_the_direction() {
+        for scale in [1e-3f32, 1.0, 1e5] {
+            let p = Vec3::new(0.3, 0.7, 0.1) * scale;
+            let n = Vec3::Y;
+            let up = offset_ray_origin(p, n, Vec3::new(0.1, 1.0, 0.0));
+            let down = offset_ray_origin(p, n, Vec3::new(0.1, -1.0, 0.0));
+            assert!(up.y > p.y && down.y < p.y, "scale {scale}");
+            // Relative size of the offset stays tiny at every scale.
+            assert!((up.y - p.y).abs() < 1e-3 * scale.max(1.0 / 32.0));
+        }
+    }
+
+    #[test]
+    fn shadow_segment_stops_short_of_target() {
+        let r = Ray::shadow(
+            Vec3::ZERO,
+            Vec3::Y,
+            Vec3::new(0.0, 2.0, 0.0),
+            Some(-Vec3::Y),
+        );
+        let end = r.at(r.t_max);
+        assert!(end.y < 2.0 && end.y > 1.99);
+        assert!(r.origin.y > 0.0);
+    }
+}
