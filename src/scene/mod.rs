@@ -1,1 +1,3 @@
-//! (module under construction in this commit)
+//! Scenes: what the renderer sees (geometry in Embree, materials, lights, camera).
+
+pub mod load;

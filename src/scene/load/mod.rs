@@ -1,0 +1,1 @@
+//! Loading scene files: TOML scene descriptions and OBJ/MTL geometry.
