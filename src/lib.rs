@@ -11,6 +11,7 @@ pub mod geometry;
 pub mod integrator;
 pub mod light;
 pub mod material;
+pub mod render;
 pub mod sampling;
 pub mod scene;
 

@@ -1,3 +1,292 @@
-//! Scenes: what the renderer sees (geometry in Embree, materials, lights, camera).
+//! Scenes: what the renderer sees — geometry committed to Embree, materials, lights and camera.
+//!
+//! A [`Scene`] is built once from a [`SceneDescription`] (read from files by [`load`], or filled in
+//! by code) and is immutable afterwards, so rendering threads share it by reference. All geometry is
+//! one merged triangle mesh, so an Embree primitive id is directly a triangle index.
+//!
+//! Hit points are recomputed from the barycentrics rather than `origin + t·dir`: the barycentric
+//! form lies on the triangle up to rounding of the vertices, which keeps the offsets of
+//! [`crate::geometry::offset_ray_origin`] valid far from the ray origin.
 
 pub mod load;
+
+pub use load::{LoadStats, LoadedScene as SceneDescription, RenderDefaults, TriangleMesh};
+
+use crate::camera::CameraDesc;
+use crate::embree::{Accel, BuildOptions, Device, SceneBuilder};
+use crate::error::{Error, Result};
+use crate::geometry::Ray;
+use crate::light::LightSet;
+use crate::material::Material;
+use glam::Vec3;
+use std::path::{Path, PathBuf};
+
+/// A point where a ray met a surface.
+#[derive(Clone, Copy, Debug)]
+pub struct SurfaceHit {
+    /// Position, from the barycentrics.
+    pub p: Vec3,
+    /// Unit geometric normal, as the triangle is wound: n = normalize((p1 − p0) × (p2 − p0)).
+    pub ng: Vec3,
+    /// Unit shading normal (interpolated vertex normals, or `ng`), on the same side as `ng`.
+    pub ns: Vec3,
+    /// Ray parameter of the hit.
+    pub t: f32,
+    /// Triangle index.
+    pub triangle: u32,
+    /// Material index.
+    pub material: u32,
+}
+
+/// What a scene contains, so that the renderer pays only for features it uses.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Features {
+    /// Some material has a delta lobe (mirror, glass): specular chains are needed.
+    pub specular: bool,
+    /// Some material has a glossy lobe.
+    pub glossy: bool,
+    /// Some light is a point or spot light.
+    pub delta_lights: bool,
+}
+
+/// A scene ready to render.
+pub struct Scene {
+    name: String,
+    source: PathBuf,
+    camera: CameraDesc,
+    resolution: (u32, u32),
+    defaults: RenderDefaults,
+    mesh: TriangleMesh,
+    /// Unit geometric normal per triangle.
+    normals: Vec<Vec3>,
+    materials: Vec<Material>,
+    lights: LightSet,
+    accel: Accel,
+    features: Features,
+    stats: LoadStats,
+}
+
+impl Scene {
+    /// Loads the scene file at `path` (a `scene.toml`, or a folder holding one).
+    ///
+    /// # Errors
+    /// Anything wrong with the files (named with line), or an Embree failure.
+    pub fn load(path: &Path) -> Result<Scene> {
+        let file = if path.is_dir() {
+            path.join("scene.toml")
+        } else {
+            path.to_path_buf()
+        };
+        Scene::new(load::load_scene_file(&file)?)
+    }
+
+    /// The scene embedded in the binary under `name` (see [`load::embedded_names`]).
+    ///
+    /// # Errors
+    /// No such embedded scene.
+    pub fn embedded(name: &str) -> Result<Scene> {
+        Scene::new(load::load_embedded(name)?)
+    }
+
+    /// Builds a scene from a description: materials are checked, lights collected and the
+    /// geometry committed to Embree.
+    ///
+    /// # Errors
+    /// An invalid material, no emitter, invalid geometry, or an Embree failure.
+    pub fn new(desc: SceneDescription) -> Result<Scene> {
+        let SceneDescription {
+            name,
+            source,
+            camera,
+            resolution,
+            render,
+            mesh,
+            materials,
+            point_lights,
+            spot_lights,
+            stats,
+        } = desc;
+        load::validate_resolution(resolution.0, resolution.1)?;
+        let materials: Vec<Material> = materials
+            .iter()
+            .map(|p| {
+                Material::from_params(p)
+                    .map_err(|e| Error::Scene(format!("material \"{}\": {e}", p.name)))
+            })
+            .collect::<Result<_>>()?;
+        if mesh.material.len() != mesh.triangles.len() {
+            return Err(Error::Scene(format!(
+                "{} triangles but {} per-triangle materials",
+                mesh.triangles.len(),
+                mesh.material.len()
+            )));
+        }
+        if let Some(bad) = mesh
+            .material
+            .iter()
+            .find(|&&m| m as usize >= materials.len())
+        {
+            return Err(Error::Scene(format!(
+                "material index {bad} out of range ({} materials)",
+                materials.len()
+            )));
+        }
+        let normals: Vec<Vec3> = mesh
+            .triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| {
+                    mesh.positions
+                        .get(i as usize)
+                        .copied()
+                        .unwrap_or(Vec3::ZERO)
+                });
+                (b - a).cross(c - a).normalize_or_zero()
+            })
+            .collect();
+        let lights = LightSet::new(
+            &mesh.positions,
+            &mesh.triangles,
+            |tri| materials[mesh.material[tri] as usize].emission,
+            &point_lights,
+            &spot_lights,
+        )
+        .map_err(|e| Error::Scene(format!("{}: {e}", source.display())))?;
+
+        let device = Device::new(None)?;
+        let mut builder = SceneBuilder::new(&device)?;
+        if !mesh.triangles.is_empty() {
+            builder.add_triangles(&mesh.positions, &mesh.triangles)?;
+        }
+        let accel = builder.commit(BuildOptions::default())?;
+
+        let features = Features {
+            specular: materials.iter().any(|m| m.bsdf.has_delta()),
+            glossy: materials.iter().any(|m| m.bsdf.is_glossy()),
+            delta_lights: lights.lights().iter().any(|l| l.is_delta()),
+        };
+        Ok(Scene {
+            name,
+            source,
+            camera,
+            resolution,
+            defaults: render,
+            mesh,
+            normals,
+            materials,
+            lights,
+            accel,
+            features,
+            stats,
+        })
+    }
+
+    /// Closest surface hit along `ray`.
+    pub fn intersect(&self, ray: &Ray) -> Option<SurfaceHit> {
+        let hit = self.accel.intersect(ray)?;
+        Some(self.surface_hit(ray, hit.prim_id, hit.u, hit.v, hit.t))
+    }
+
+    /// Closest hits of many rays (batched through Embree where that is faster).
+    pub fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<SurfaceHit>]) {
+        let mut raw = vec![None; rays.len()];
+        self.accel.intersect_batch(rays, &mut raw);
+        for ((out, h), ray) in hits.iter_mut().zip(raw).zip(rays) {
+            *out = h.map(|h| self.surface_hit(ray, h.prim_id, h.u, h.v, h.t));
+        }
+    }
+
+    /// True when something lies on `ray`'s segment.
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        self.accel.occluded(ray)
+    }
+
+    /// Occlusion of many segments.
+    pub fn occluded_batch(&self, rays: &[Ray], occluded: &mut [bool]) {
+        self.accel.occluded_batch(rays, occluded)
+    }
+
+    fn surface_hit(&self, _ray: &Ray, prim: u32, u: f32, v: f32, t: f32) -> SurfaceHit {
+        let tri = self.mesh.triangles[prim as usize];
+        let [p0, p1, p2] = tri.map(|i| self.mesh.positions[i as usize]);
+        let w = 1.0 - u - v;
+        let p = p0 * w + p1 * u + p2 * v;
+        let ng = self.normals[prim as usize];
+        let ns = match &self.mesh.normals {
+            Some(n) => {
+                let s = (n[tri[0] as usize] * w + n[tri[1] as usize] * u + n[tri[2] as usize] * v)
+                    .normalize_or_zero();
+                // A shading normal on the other side of the surface than ng would let light leak.
+                if s.dot(ng) > 0.0 {
+                    s
+                } else {
+                    ng
+                }
+            }
+            None => ng,
+        };
+        SurfaceHit {
+            p,
+            ng,
+            ns,
+            t,
+            triangle: prim,
+            material: self.mesh.material[prim as usize],
+        }
+    }
+
+    /// Scene name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Where the scene was read from.
+    pub fn source(&self) -> &Path {
+        &self.source
+    }
+
+    /// Camera placement.
+    pub fn camera(&self) -> &CameraDesc {
+        &self.camera
+    }
+
+    /// Film resolution the scene asks for.
+    pub fn resolution(&self) -> (u32, u32) {
+        self.resolution
+    }
+
+    /// Render settings the scene file suggests.
+    pub fn defaults(&self) -> &RenderDefaults {
+        &self.defaults
+    }
+
+    /// Material `index`.
+    pub fn material(&self, index: u32) -> &Material {
+        &self.materials[index as usize]
+    }
+
+    /// All materials.
+    pub fn materials(&self) -> &[Material] {
+        &self.materials
+    }
+
+    /// The lights.
+    pub fn lights(&self) -> &LightSet {
+        &self.lights
+    }
+
+    /// The merged triangle mesh.
+    pub fn mesh(&self) -> &TriangleMesh {
+        &self.mesh
+    }
+
+    /// What the scene uses.
+    pub fn features(&self) -> Features {
+        self.features
+    }
+
+    /// What loading counted (triangles, degenerate ones skipped, …).
+    pub fn stats(&self) -> &LoadStats {
+        &self.stats
+    }
+}

@@ -1,0 +1,210 @@
+//! The reference path tracer.
+//!
+//! Estimates L(x₀ → eye) = Σ_{k≥0} β_k [ L_e(x_k) + NEE_k ], unbiased, all bounces:
+//!
+//! - at each non-specular vertex x_k, next-event estimation picks a light by power and a point on
+//!   it, and adds  β_k · f_s(x_k) |cos θ| · L_e / p_light  weighted by the power heuristic against
+//!   BSDF sampling;
+//! - the BSDF samples the next direction (β_{k+1} = β_k · f |cos| / p); an emitter hit after a
+//!   non-specular bounce adds β·L_e with the complementary MIS weight, after a specular bounce (or
+//!   directly from the camera) with weight 1, so light reaching the eye through mirrors and glass
+//!   (L S* E) and caustics (L S+ D … E, found by BSDF sampling only) are both covered;
+//! - Russian roulette ends paths with probability 1 − q, q = min(1, max β), from the third vertex
+//!   on, dividing survivors by q: no depth cap biases the estimate. A safety cap of
+//!   [`SAFETY_DEPTH`] vertices exists only against pathological loops, and every path it cuts is
+//!   counted in the statistics.
+//!
+//! # Parameters
+//! | name        | meaning                                              | default   |
+//! |-------------|------------------------------------------------------|-----------|
+//! | `max_depth` | optional cap on vertices (biased; for debugging)     | unlimited |
+
+use super::RayCounts;
+use crate::geometry::{Frame, Ray};
+use crate::material::TransportMode;
+use crate::sampling::{dimensions as dim, SampleStream};
+use crate::scene::Scene;
+use glam::Vec3;
+
+/// Vertices after which a path is cut even if roulette has not ended it; counted when it happens.
+pub const SAFETY_DEPTH: u32 = 1024;
+
+/// Russian roulette starts after this many vertices (pbrt's choice: the first bounces carry most
+/// of the energy and are cheap to keep).
+const ROULETTE_START: u32 = 2;
+
+/// Unbiased path tracer with next-event estimation and multiple importance sampling.
+#[derive(Clone, Debug)]
+pub struct PathTracer {
+    max_depth: Option<u32>,
+}
+
+/// The power heuristic with β = 2 (Veach): w_a = p_a² / (p_a² + p_b²).
+pub fn power_heuristic(pdf_a: f32, pdf_b: f32) -> f32 {
+    let (a, b) = (pdf_a * pdf_a, pdf_b * pdf_b);
+    if a.is_infinite() {
+        return 1.0;
+    }
+    if a + b > 0.0 {
+        a / (a + b)
+    } else {
+        0.0
+    }
+}
+
+impl PathTracer {
+    /// A path tracer; `max_depth` caps the number of vertices (None: Russian roulette only).
+    pub fn new(max_depth: Option<u32>) -> Self {
+        PathTracer { max_depth }
+    }
+
+    /// What the integrator does on `scene`.
+    pub fn plan(&self, scene: &Scene) -> String {
+        let f = scene.features();
+        format!(
+            "path tracing, NEE+MIS over {} lights, {}, {}",
+            scene.lights().lights().len(),
+            if f.specular {
+                "specular chains"
+            } else {
+                "no specular materials"
+            },
+            match self.max_depth {
+                Some(d) => format!("depth capped at {d} (biased)"),
+                None => "Russian roulette from vertex 3".to_string(),
+            }
+        )
+    }
+
+    /// Radiance arriving along `ray` at the camera.
+    pub fn radiance(
+        &self,
+        scene: &Scene,
+        mut ray: Ray,
+        stream: &mut SampleStream,
+        counts: &mut RayCounts,
+    ) -> Vec3 {
+        let lights = scene.lights();
+        let depth_limit = self.max_depth.unwrap_or(SAFETY_DEPTH).min(SAFETY_DEPTH);
+        let mut radiance = Vec3::ZERO;
+        let mut beta = Vec3::ONE;
+        // State of the previous vertex, for the MIS weight of an emitter hit by BSDF sampling.
+        let mut previous_specular = true;
+        let mut previous_pdf = 0.0f32;
+        let mut previous_p = ray.origin;
+
+        for depth in 0..depth_limit {
+            // ---- trace ------------------------------------------------------------------
+            counts.closest += 1;
+            let Some(hit) = scene.intersect(&ray) else {
+                break;
+            };
+            let material = scene.material(hit.material);
+            let wo_world = -ray.dir.normalize();
+
+            // ---- emitted radiance (one-sided, along the geometric normal) ------------------
+            if material.is_emissive() && wo_world.dot(hit.ng) > 0.0 {
+                let le = material.emission;
+                let weight = if previous_specular {
+                    1.0
+                } else {
+                    match lights.light_of_triangle(hit.triangle) {
+                        Some(li) => {
+                            let light_pdf =
+                                lights.pmf(li) * lights.lights()[li].pdf_li(previous_p, hit.p);
+                            power_heuristic(previous_pdf, light_pdf)
+                        }
+                        None => 1.0,
+                    }
+                };
+                radiance += beta * le * weight;
+            }
+
+            // The whole block of this vertex is drawn up front, so no branch shifts a dimension.
+            stream.seek(dim::bounce(depth));
+            let u_light_choice = stream.next_1d();
+            let u_light = stream.next_2d();
+            let u_lobe = stream.next_1d();
+            let u_direction = stream.next_2d();
+            let u_roulette = stream.next_1d();
+
+            let bsdf = &material.bsdf;
+            let frame = Frame::from_normal(hit.ns);
+            let wo = frame.to_local(wo_world);
+
+            // ---- next-event estimation ------------------------------------------------------
+            if bsdf.has_non_delta() {
+                if let Some((li, pmf, _)) = lights.sample(u_light_choice) {
+                    let light = &lights.lights()[li];
+                    if let Some(ls) = light.sample_li(hit.p, u_light) {
+                        // Reflection only on the side of the geometric normal the viewer is on.
+                        let same_side = ls.wi.dot(hit.ng) * wo_world.dot(hit.ng) > 0.0;
+                        if same_side && ls.pdf > 0.0 && ls.value.max_element() > 0.0 {
+                            let wi = frame.to_local(ls.wi);
+                            let f = bsdf.eval(wo, wi, TransportMode::Radiance) * wi.z.abs();
+                            if f.max_element() > 0.0 {
+                                let n_light = if light.is_delta() { None } else { Some(ls.n) };
+                                counts.shadow += 1;
+                                if !scene.occluded(&Ray::shadow(hit.p, hit.ng, ls.p, n_light)) {
+                                    let light_pdf = pmf * ls.pdf;
+                                    let w = if ls.delta {
+                                        1.0
+                                    } else {
+                                        power_heuristic(light_pdf, bsdf.pdf(wo, wi))
+                                    };
+                                    radiance += beta * f * ls.value * (w / light_pdf);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+
+            // ---- BSDF sampling ----------------------------------------------------------------
+            let Some(bs) = bsdf.sample(wo, u_lobe, u_direction, TransportMode::Radiance) else {
+                break;
+            };
+            let wi_world = frame.to_world(bs.wi);
+            // Non-transmissive lobes must stay on the viewer's side of the true surface.
+            if !bs.delta && wi_world.dot(hit.ng) * wo_world.dot(hit.ng) <= 0.0 {
+                break;
+            }
+            beta *= bs.weight;
+            if !(beta.max_element() > 0.0) || !beta.is_finite() {
+                break;
+            }
+            previous_specular = bs.delta;
+            previous_pdf = bs.pdf;
+            previous_p = hit.p;
+
+            // ---- Russian roulette -------------------------------------------------------------
+            if depth >= ROULETTE_START {
+                let q = beta.max_element().min(1.0);
+                if u_roulette >= q {
+                    break;
+                }
+                beta /= q;
+            }
+            if depth + 1 == depth_limit && self.max_depth.is_none() {
+                counts.capped_paths += 1;
+            }
+            ray = Ray::spawn(hit.p, hit.ng, wi_world);
+        }
+        radiance
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn power_heuristic_limits() {
+        assert_eq!(power_heuristic(1.0, 0.0), 1.0);
+        assert_eq!(power_heuristic(0.0, 1.0), 0.0);
+        assert_eq!(power_heuristic(0.0, 0.0), 0.0);
+        assert!((power_heuristic(1.0, 1.0) - 0.5).abs() < 1e-7);
+        assert!((power_heuristic(2.0, 1.0) + power_heuristic(1.0, 2.0) - 1.0).abs() < 1e-6);
+        assert_eq!(power_heuristic(f32::INFINITY, 1.0), 1.0);
+    }
+}

@@ -1,0 +1,282 @@
+//! The render loop: passes over the film, in parallel, deterministic for any thread count.
+//!
+//! Pass `k` gives every pixel one sample, pixel (x, y)'s sample number `k`; a pass is defined by its
+//! index alone. Passes run in batches: within a batch, rayon hands out film rows, and each row's
+//! task renders its pixels for every pass of the batch in pass order, adding into the pixel's own
+//! sums. No sum is ever touched by two threads, and the order of additions is the pass order, so the
+//! image is bitwise identical for 1 or N threads and for any batching.
+//!
+//! Stopping: after a fixed number of passes (`spp`), or when the time budget would be exceeded by
+//! the next batch (`time_limit`), or when the observer asks to cancel (checked between batches,
+//! which are sized to last about a quarter of a second).
+
+use crate::camera::Camera;
+use crate::error::{Error, Result};
+use crate::film::{Film, ImageMetadata};
+use crate::integrator::{Integrator, IntegratorKind, RayCounts};
+use crate::sampling::{dimensions as dim, Sampler, SamplerKind};
+use crate::scene::Scene;
+use glam::Vec2;
+use rayon::prelude::*;
+use std::time::{Duration, Instant};
+
+/// Everything that configures a render beyond the scene.
+///
+/// # Parameters
+/// | field         | meaning                                                          | default            |
+/// |---------------|------------------------------------------------------------------|--------------------|
+/// | `integrator`  | estimator                                                        | `path`             |
+/// | `sampler`     | point set feeding every random decision                          | `random`           |
+/// | `seed`        | scrambling seed                                                  | 0                  |
+/// | `spp`         | passes (= samples per pixel); `None` with no time limit: scene's | scene's, else 64   |
+/// | `time_limit`  | stop before this wall-clock budget is exceeded                   | none               |
+/// | `resolution`  | film size override                                               | scene's            |
+/// | `threads`     | worker threads                                                   | all cores          |
+/// | `max_depth`   | cap on path vertices (biased, for debugging)                     | none (roulette)    |
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RenderSettings {
+    /// Estimator.
+    pub integrator: IntegratorKind,
+    /// Sampler kind.
+    pub sampler: SamplerKind,
+    /// Seed.
+    pub seed: u64,
+    /// Passes to render.
+    pub spp: Option<u32>,
+    /// Wall-clock budget.
+    pub time_limit: Option<Duration>,
+    /// Film size override.
+    pub resolution: Option<(u32, u32)>,
+    /// Worker threads (None: one per core).
+    pub threads: Option<usize>,
+    /// Optional cap on path vertices.
+    pub max_depth: Option<u32>,
+}
+
+/// Samples per pixel when neither the settings nor the scene say.
+pub const DEFAULT_SPP: u32 = 64;
+
+/// Progress as the render loop reports it.
+#[derive(Clone, Copy, Debug)]
+pub struct Progress {
+    /// Passes done.
+    pub passes: u64,
+    /// Passes planned, when known (not for time-limited renders).
+    pub planned: Option<u64>,
+    /// Time spent rendering so far.
+    pub elapsed: Duration,
+    /// The time budget, if any.
+    pub time_limit: Option<Duration>,
+}
+
+/// Receives progress and may cancel; implemented by the CLI's progress bar and by embedders.
+pub trait RenderObserver {
+    /// Called once before the first pass, with the plan the renderer chose.
+    fn started(&mut self, _plan: &str) {}
+    /// Called after every batch of passes.
+    fn progress(&mut self, _progress: &Progress) {}
+    /// Polled between batches: return true to stop early (the passes so far are kept).
+    fn cancelled(&self) -> bool {
+        false
+    }
+}
+
+/// An observer that ignores everything.
+pub struct Silent;
+impl RenderObserver for Silent {}
+
+/// Statistics of a finished render.
+#[derive(Clone, Debug)]
+pub struct RenderStats {
+    /// Wall-clock seconds spent in passes (scene loading and Embree build excluded).
+    pub seconds: f64,
+    /// Passes (samples per pixel) accumulated.
+    pub passes: u64,
+    /// Rays by kind, and counted anomalies.
+    pub rays: RayCounts,
+    /// True when the observer cancelled before the planned end.
+    pub cancelled: bool,
+    /// The plan line.
+    pub plan: String,
+    /// Threads used.
+    pub threads: usize,
+}
+
+impl RenderStats {
+    /// Ray queries per second.
+    pub fn rays_per_second(&self) -> f64 {
+        if self.seconds > 0.0 {
+            self.rays.total() as f64 / self.seconds
+        } else {
+            0.0
+        }
+    }
+}
+
+/// A finished render: the accumulation buffer and what it took.
+pub struct RenderOutput {
+    /// The film (sums over passes, mergeable).
+    pub film: Film,
+    /// Statistics.
+    pub stats: RenderStats,
+    /// Header data for the output image.
+    pub metadata: ImageMetadata,
+}
+
+/// Renders `scene` with `settings`, reporting to `observer`.
+///
+/// # Errors
+/// Invalid settings (resolution, zero spp, thread pool), never a panic.
+pub fn render(
+    scene: &Scene,
+    settings: &RenderSettings,
+    observer: &mut dyn RenderObserver,
+) -> Result<RenderOutput> {
+    let (width, height) = settings.resolution.unwrap_or(scene.resolution());
+    crate::scene::load::validate_resolution(width, height)?;
+    let camera = Camera::new(scene.camera(), width, height)?;
+    let planned: Option<u64> = match (settings.spp, settings.time_limit) {
+        (Some(0), _) => return Err(Error::Settings("spp must be at least 1".into())),
+        (Some(n), _) => Some(n as u64),
+        (None, Some(_)) => None,
+        (None, None) => Some(scene.defaults().spp.unwrap_or(DEFAULT_SPP) as u64),
+    };
+    if let Some(t) = settings.time_limit {
+        if t.is_zero() {
+            return Err(Error::Settings("time limit must be positive".into()));
+        }
+    }
+    let threads = match settings.threads {
+        Some(0) => return Err(Error::Settings("threads must be at least 1".into())),
+        Some(n) => n,
+        None => std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1),
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("radiant-{i}"))
+        .build()
+        .map_err(|e| Error::Settings(format!("cannot start {threads} threads: {e}")))?;
+
+    let integrator = Integrator::new(settings.integrator, settings.max_depth);
+    let sampler = Sampler::new(settings.sampler, settings.seed, (width, height));
+    let plan = integrator.plan(scene);
+    observer.started(&plan);
+
+    let mut film = Film::new(width, height);
+    let mut rays = RayCounts::default();
+    let start = Instant::now();
+    let mut batch: u64 = 1;
+    let mut cancelled = false;
+    loop {
+        let done = film.passes();
+        let remaining = planned.map(|p| p.saturating_sub(done)).unwrap_or(u64::MAX);
+        if remaining == 0 {
+            break;
+        }
+        let elapsed = start.elapsed();
+        let count = batch.min(remaining);
+        if let Some(limit) = settings.time_limit {
+            // Stop before a batch that would overrun the budget, at the measured time per pass.
+            let per_pass = if done > 0 {
+                elapsed.as_secs_f64() / done as f64
+            } else {
+                0.0
+            };
+            if done > 0 && elapsed.as_secs_f64() + per_pass * count as f64 > limit.as_secs_f64() {
+                break;
+            }
+        }
+        if observer.cancelled() {
+            cancelled = true;
+            break;
+        }
+        let batch_start = Instant::now();
+        let batch_rays = pool.install(|| {
+            render_passes(
+                scene,
+                &integrator,
+                &camera,
+                &sampler,
+                &mut film,
+                done,
+                count,
+            )
+        });
+        rays.add(&batch_rays);
+        film.finish_passes(count);
+        observer.progress(&Progress {
+            passes: film.passes(),
+            planned,
+            elapsed: start.elapsed(),
+            time_limit: settings.time_limit,
+        });
+        // Aim for batches of about a quarter second: responsive cancellation, little overhead.
+        let took = batch_start.elapsed().as_secs_f64().max(1e-6);
+        let per_pass = took / count as f64;
+        batch = ((0.25 / per_pass) as u64).clamp(1, 1024);
+    }
+    let seconds = start.elapsed().as_secs_f64();
+    let metadata = ImageMetadata {
+        integrator: integrator.kind().name().to_string(),
+        sampler: settings.sampler.name().to_string(),
+        samples: film.passes(),
+        seconds,
+        seed: settings.seed,
+        scene: scene.name().to_string(),
+        extra: vec![
+            ("plan".into(), plan.clone()),
+            ("threads".into(), threads.to_string()),
+        ],
+    };
+    let stats = RenderStats {
+        seconds,
+        passes: film.passes(),
+        rays,
+        cancelled,
+        plan,
+        threads,
+    };
+    Ok(RenderOutput {
+        film,
+        stats,
+        metadata,
+    })
+}
+
+/// Adds passes `first .. first + count` to every pixel; returns the rays traced.
+fn render_passes(
+    scene: &Scene,
+    integrator: &Integrator,
+    camera: &Camera,
+    sampler: &Sampler,
+    film: &mut Film,
+    first: u64,
+    count: u64,
+) -> RayCounts {
+    film.rows_mut()
+        .map(|mut row| {
+            let mut counts = RayCounts::default();
+            for pass in first..first + count {
+                for x in 0..row.width() {
+                    let mut stream = sampler.pixel_sample(x, row.y, pass as u32);
+                    stream.seek(dim::FILM);
+                    let film_point = Vec2::new(x as f32, row.y as f32) + stream.next_2d();
+                    let ray = camera.generate_ray(film_point);
+                    let value = integrator.radiance(scene, ray, &mut stream, &mut counts);
+                    // A non-finite or negative sample is a bug somewhere below. It is counted,
+                    // and kept, so that it shows in the image and fails the tests; never scrubbed.
+                    if !(value.is_finite() && value.min_element() >= 0.0) {
+                        counts.invalid_samples += 1;
+                    }
+                    row.add(x, value);
+                }
+            }
+            counts
+        })
+        .reduce(RayCounts::default, |mut a, b| {
+            a.add(&b);
+            a
+        })
+}
