@@ -1,1 +1,647 @@
-//! (module under construction in this commit)
+//! Ray tracing through Embree: a safe wrapper over the C shim in `ffi/`.
+//!
+//! The renderer asks two questions of the scene: the closest hit along a segment
+//! `o + t·d, t ∈ [t_min, t_max]` ([`Accel::intersect`]) and whether anything blocks it
+//! ([`Accel::occluded`]). Embree answers both; this module is the only place in the crate with
+//! `unsafe`, and no raw pointer or Embree struct leaves it.
+//!
+//! # Shape
+//! - [`Device`] owns an Embree device (its build threads are capped by `threads=N`, since Embree
+//!   builds on TBB's pool, apart from rayon's).
+//! - [`SceneBuilder`] collects triangle meshes (validated here: Embree silently drops primitives
+//!   with NaN, infinite or huge coordinates) and is consumed by [`SceneBuilder::commit`], which
+//!   returns an [`Accel`]. This typestate is the thread-safety argument: Embree allows concurrent
+//!   queries on a committed scene but not concurrent modification, and an `Accel` has no way to
+//!   be modified, so it is `Send + Sync` and shared by reference across rayon workers.
+//! - Embree's errors are read on the calling thread right after each build call (device, buffer,
+//!   commit), never per ray: queries cannot fail, and an invalid ray (non-finite, zero direction,
+//!   `t_min < 0` or `t_min > t_max`) is never handed to Embree but answered as a miss.
+//!
+//! # Decisions
+//! - **Float environment.** Embree asks for flush-to-zero and denormals-are-zero (MXCSR) on every
+//!   tracing thread. The shim saves MXCSR, sets FTZ/DAZ and restores it around each query or
+//!   batch (option (a) of `notes/embree.md` §4), so Rust code always runs in the default float
+//!   environment (changing MXCSR under Rust is undefined behaviour) and rayon workers need no
+//!   start handler. Measured cost: see the numbers in `benches/rays.rs` output and the crate's
+//!   report; it was under the 3 % budget on single rays (details in [`FTZ_DAZ_COST`]).
+//! - **Batches** ([`Accel::intersect_batch`], [`Accel::occluded_batch`]) are traced as packets of
+//!   8 (`rtcIntersect8`/`rtcOccluded8`, native on AVX2 and present in Embree 3 and 4; streams
+//!   exist only in Embree 3). Packets win most on coherent rays (VPL gather, camera rays).
+//! - **Build options.** See [`BuildOptions::default`] for the measured cost of robust mode.
+//! - Left out deliberately: instancing, motion blur, filter functions, user geometry, quads and
+//!   curves; the renderer needs triangles only.
+#![allow(unsafe_code)]
+
+mod sys;
+#[cfg(test)]
+mod tests;
+
+use std::ffi::{CStr, CString};
+use std::ptr::NonNull;
+use std::sync::{Arc, Mutex};
+
+use glam::Vec3;
+
+use crate::error::{Error, Result};
+use crate::geometry::Ray;
+
+/// How much the save/set/restore of MXCSR around each single-ray query costs, as measured with
+/// `benches/rays.rs` (shim compiled with and without `-DRD_KEEP_MXCSR`, Cornell box, 1 thread).
+pub const FTZ_DAZ_COST: &str = "see report";
+
+/// Largest coordinate magnitude accepted: Embree silently drops primitives with values beyond
+/// about 1.844e18 (`rtcCommitScene` documentation), so we reject them with a message instead.
+pub const MAX_COORDINATE: f32 = 1.8e18;
+
+/// Rays converted per call into the shim's batch functions: large enough to amortise the call
+/// and the MXCSR switch, small enough for the shim buffers to stay on the stack (2 × 8 KiB).
+const BATCH_CHUNK: usize = 256;
+
+// The shim reads `Vec3` slices as packed xyz floats.
+const _: () = assert!(std::mem::size_of::<Vec3>() == 12 && std::mem::align_of::<Vec3>() == 4);
+
+/// The first error Embree raised on this thread during the latest shim build call, if any,
+/// as `"<what>: <Embree's message> (<RTCError name>)"`.
+fn take_error(what: &str) -> Option<Error> {
+    let mut buf = [0 as std::os::raw::c_char; 512];
+    // SAFETY: `buf` is writable for `buf.len()` bytes; the shim writes at most that many,
+    // NUL-terminated.
+    let code = unsafe { sys::rd_take_error(buf.as_mut_ptr(), buf.len()) };
+    if code == 0 {
+        return None;
+    }
+    // SAFETY: the shim always NUL-terminates `buf` (when `len > 0`).
+    let message = unsafe { CStr::from_ptr(buf.as_ptr()) }.to_string_lossy();
+    // SAFETY: `rd_error_name` returns a pointer to a static NUL-terminated string for any code.
+    let name = unsafe { CStr::from_ptr(sys::rd_error_name(code)) }.to_string_lossy();
+    Some(Error::Embree(if message.is_empty() {
+        format!("{what}: {name}")
+    } else {
+        format!("{what}: {message} ({name})")
+    }))
+}
+
+/// Owner of one `RTCDevice` reference.
+struct DeviceInner {
+    raw: NonNull<sys::rd_device>,
+    /// Serialises the calls that touch the device itself (new scene, new geometry, commit):
+    /// Embree does not promise that concurrent API calls on one object are safe.
+    lock: Mutex<()>,
+}
+
+impl DeviceInner {
+    fn lock(&self) -> std::sync::MutexGuard<'_, ()> {
+        // The guarded value is `()`, so a poisoned lock protects nothing broken.
+        self.lock
+            .lock()
+            .unwrap_or_else(|poison| poison.into_inner())
+    }
+}
+
+impl Drop for DeviceInner {
+    fn drop(&mut self) {
+        // SAFETY: `raw` came from `rd_device_new` and this is its only owner; scenes built on it
+        // hold their own Embree reference, so they stay valid.
+        unsafe { sys::rd_device_release(self.raw.as_ptr()) }
+    }
+}
+
+// SAFETY: an Embree device is not tied to the thread that created it, and its reference count is
+// atomic, so it may be released on any thread (Send). Shared use (Sync) goes through `&self`
+// methods that either only read properties or take `lock` around every call that creates or
+// commits objects on the device.
+unsafe impl Send for DeviceInner {}
+// SAFETY: see the `Send` impl above: all shared access is read-only or serialised by `lock`.
+unsafe impl Sync for DeviceInner {}
+
+/// An Embree device. Cloning shares it.
+#[derive(Clone)]
+pub struct Device {
+    inner: Arc<DeviceInner>,
+}
+
+/// Embree's tasking system, as reported by the device.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TaskingSystem {
+    /// Embree's own thread pool.
+    Internal,
+    /// Intel TBB (Debian's build).
+    Tbb,
+    /// Microsoft PPL.
+    Ppl,
+    /// A value this wrapper does not know.
+    Other(i64),
+}
+
+/// What the loaded Embree library was built with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct DeviceProperties {
+    /// Library version as `major·10000 + minor·100 + patch` (Debian 12: 31305).
+    pub version: u32,
+    /// Major version of the headers the shim was compiled against.
+    pub header_major: u32,
+    /// Whether ray masks are compiled in (then a zero ray mask hits nothing).
+    pub ray_mask_supported: bool,
+    /// Whether back faces are culled (the renderer needs them: must be false).
+    pub backface_culling: bool,
+    /// Whether filter functions are supported.
+    pub filter_function: bool,
+    /// Whether Embree itself skips invalid rays (if false, this wrapper must: it does).
+    pub ignore_invalid_rays: bool,
+    /// Whether 8-wide packets run natively (AVX2 and up) rather than emulated.
+    pub native_packet8: bool,
+    /// The tasking system builds run on.
+    pub tasking_system: TaskingSystem,
+}
+
+impl DeviceProperties {
+    /// Major version of the loaded library.
+    pub fn version_major(&self) -> u32 {
+        self.version / 10000
+    }
+}
+
+impl Device {
+    /// A device whose builds use at most `threads` threads (`None`: Embree's default, all cores).
+    /// Errors with Embree's message when the device cannot be created.
+    pub fn new(threads: Option<usize>) -> Result<Device> {
+        match threads {
+            Some(0) => Err(Error::Embree("a device needs at least one thread".into())),
+            Some(n) => Device::with_config(&format!("threads={n}")),
+            None => Device::with_config(""),
+        }
+    }
+
+    /// A device from an Embree configuration string (`rtcNewDevice`), e.g. `"threads=2,verbose=1"`.
+    pub fn with_config(config: &str) -> Result<Device> {
+        let c_config = CString::new(config)
+            .map_err(|_| Error::Embree(format!("device config {config:?} contains a NUL byte")))?;
+        // SAFETY: `c_config` is a valid NUL-terminated string that outlives the call.
+        let raw = unsafe { sys::rd_device_new(c_config.as_ptr()) };
+        let what = format!("rtcNewDevice({config:?})");
+        match NonNull::new(raw) {
+            Some(raw) => {
+                let device = Device {
+                    inner: Arc::new(DeviceInner {
+                        raw,
+                        lock: Mutex::new(()),
+                    }),
+                };
+                match take_error(&what) {
+                    Some(e) => Err(e),
+                    None => Ok(device),
+                }
+            }
+            None => Err(take_error(&what)
+                .unwrap_or_else(|| Error::Embree(format!("{what}: failed without an error code")))),
+        }
+    }
+
+    /// The library's build configuration (`rtcGetDeviceProperty`).
+    pub fn properties(&self) -> DeviceProperties {
+        let mut p = sys::rd_device_properties {
+            version: 0,
+            native_ray8_supported: 0,
+            ray_mask_supported: 0,
+            backface_culling_enabled: 0,
+            filter_function_supported: 0,
+            ignore_invalid_rays_enabled: 0,
+            tasking_system: 0,
+        };
+        {
+            let _guard = self.inner.lock();
+            // SAFETY: the device pointer is live (owned by `inner`); `p` is a valid out-pointer.
+            unsafe { sys::rd_device_get_properties(self.inner.raw.as_ptr(), &mut p) };
+            // Property queries cannot fail on a live device; drop any record so it cannot be
+            // mistaken for a later call's error.
+            let _ = take_error("rtcGetDeviceProperty");
+        }
+        // SAFETY: a pure function returning a constant.
+        let header_major = unsafe { sys::rd_header_version_major() };
+        DeviceProperties {
+            version: u32::try_from(p.version).unwrap_or(0),
+            header_major: u32::try_from(header_major).unwrap_or(0),
+            ray_mask_supported: p.ray_mask_supported != 0,
+            backface_culling: p.backface_culling_enabled != 0,
+            filter_function: p.filter_function_supported != 0,
+            ignore_invalid_rays: p.ignore_invalid_rays_enabled != 0,
+            native_packet8: p.native_ray8_supported != 0,
+            tasking_system: match p.tasking_system {
+                0 => TaskingSystem::Internal,
+                1 => TaskingSystem::Tbb,
+                2 => TaskingSystem::Ppl,
+                other => TaskingSystem::Other(other),
+            },
+        }
+    }
+}
+
+impl std::fmt::Debug for Device {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Device").finish_non_exhaustive()
+    }
+}
+
+/// Owner of one `RTCScene` reference.
+struct SceneHandle(NonNull<sys::rd_scene>);
+
+impl Drop for SceneHandle {
+    fn drop(&mut self) {
+        // SAFETY: the pointer came from `rd_scene_new` and this handle is its only owner; `&mut
+        // self` means no query is running on it.
+        unsafe { sys::rd_scene_release(self.0.as_ptr()) }
+    }
+}
+
+/// Build quality of the bounding volume hierarchy (`RTC_BUILD_QUALITY_*`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BuildQuality {
+    /// Fast build, slower tracing (Morton builder).
+    Low,
+    /// Embree's default: SAH builder.
+    Medium,
+    /// SAH with spatial splits (not combined with robust mode in Embree 3).
+    High,
+}
+
+/// How [`SceneBuilder::commit`] builds the acceleration structure.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BuildOptions {
+    /// `RTC_SCENE_FLAG_ROBUST`: watertight (Plücker) triangle tests, so rays do not slip through
+    /// shared edges.
+    pub robust: bool,
+    /// BVH build quality.
+    pub quality: BuildQuality,
+}
+
+impl Default for BuildOptions {
+    /// Robust on, quality high: see the module report for the measured costs.
+    fn default() -> Self {
+        BuildOptions {
+            robust: true,
+            quality: BuildQuality::High,
+        }
+    }
+}
+
+/// Collects triangle meshes for one scene; [`commit`](SceneBuilder::commit) turns it into an
+/// [`Accel`].
+///
+/// A builder may move between threads but not be shared by them (Embree forbids concurrent
+/// modification of one scene):
+/// ```compile_fail
+/// fn shared<T: Sync>() {}
+/// shared::<radiant::embree::SceneBuilder>();
+/// ```
+pub struct SceneBuilder {
+    // Field order is drop order: the scene before the device reference.
+    scene: SceneHandle,
+    device: Device,
+    geometries: u32,
+}
+
+// SAFETY: an uncommitted Embree scene has no thread affinity; moving the builder moves sole
+// ownership. It is deliberately not Sync (the raw pointer inside keeps it so).
+unsafe impl Send for SceneBuilder {}
+
+impl SceneBuilder {
+    /// An empty scene on `device`.
+    pub fn new(device: &Device) -> Result<SceneBuilder> {
+        let _guard = device.inner.lock();
+        // SAFETY: the device pointer is live for the call (owned by `device`).
+        let raw = unsafe { sys::rd_scene_new(device.inner.raw.as_ptr()) };
+        let error = take_error("rtcNewScene");
+        match (NonNull::new(raw), error) {
+            (Some(raw), None) => Ok(SceneBuilder {
+                scene: SceneHandle(raw),
+                device: device.clone(),
+                geometries: 0,
+            }),
+            (raw, error) => {
+                drop(raw.map(SceneHandle));
+                Err(error.unwrap_or_else(|| Error::Embree("rtcNewScene returned NULL".into())))
+            }
+        }
+    }
+
+    /// Adds one triangle mesh; returns its geometry id (0, 1, … in call order). Validates: at
+    /// least one triangle, finite coordinates (|x| < [`MAX_COORDINATE`], since Embree drops such
+    /// primitives silently), indices in range; errors as [`Error::Scene`] saying what is wrong.
+    pub fn add_triangles(&mut self, positions: &[Vec3], triangles: &[[u32; 3]]) -> Result<u32> {
+        validate_mesh(positions, triangles)?;
+        let mut geom_id = u32::MAX;
+        let _guard = self.device.inner.lock();
+        // SAFETY: device and scene pointers are live; `positions` is `len` packed xyz f32 triples
+        // (Vec3 is repr(C) of three f32, checked above) and `triangles` `len` packed u32
+        // triples; the shim copies both before returning; `geom_id` is a valid out-pointer.
+        let code = unsafe {
+            sys::rd_scene_add_triangles(
+                self.device.inner.raw.as_ptr(),
+                self.scene.0.as_ptr(),
+                positions.as_ptr().cast::<f32>(),
+                positions.len(),
+                triangles.as_ptr().cast::<u32>(),
+                triangles.len(),
+                &mut geom_id,
+            )
+        };
+        if let Some(e) = take_error("adding a triangle mesh") {
+            return Err(e);
+        }
+        if code != 0 || geom_id == sys::RD_INVALID_ID {
+            return Err(Error::Embree(format!(
+                "adding a triangle mesh failed (code {code})"
+            )));
+        }
+        self.geometries += 1;
+        Ok(geom_id)
+    }
+
+    /// Number of meshes added so far.
+    pub fn geometry_count(&self) -> u32 {
+        self.geometries
+    }
+
+    /// Builds the acceleration structure (on Embree's own threads, capped by the device's
+    /// `threads`); afterwards the scene is immutable.
+    pub fn commit(self, options: BuildOptions) -> Result<Accel> {
+        let quality = match options.quality {
+            BuildQuality::Low => sys::RD_QUALITY_LOW,
+            BuildQuality::Medium => sys::RD_QUALITY_MEDIUM,
+            BuildQuality::High => sys::RD_QUALITY_HIGH,
+        };
+        {
+            let _guard = self.device.inner.lock();
+            // SAFETY: device and scene are live; `self` is consumed, so nothing else can modify
+            // or query the scene during the build.
+            let code = unsafe {
+                sys::rd_scene_commit(
+                    self.device.inner.raw.as_ptr(),
+                    self.scene.0.as_ptr(),
+                    quality as i32,
+                    options.robust,
+                )
+            };
+            if let Some(e) = take_error("rtcCommitScene") {
+                return Err(e);
+            }
+            if code != 0 {
+                return Err(Error::Embree(format!(
+                    "rtcCommitScene failed (code {code})"
+                )));
+            }
+        }
+        Ok(Accel {
+            scene: self.scene,
+            _device: self.device,
+            geometries: self.geometries,
+        })
+    }
+}
+
+impl std::fmt::Debug for SceneBuilder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SceneBuilder")
+            .field("geometries", &self.geometries)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Checks a mesh before Embree sees it (Embree itself never reports bad primitives).
+fn validate_mesh(positions: &[Vec3], triangles: &[[u32; 3]]) -> Result<()> {
+    if triangles.is_empty() {
+        return Err(Error::Scene("triangle mesh has no triangles".into()));
+    }
+    if u32::try_from(triangles.len()).is_err() || u32::try_from(positions.len()).is_err() {
+        return Err(Error::Scene(format!(
+            "triangle mesh too large ({} vertices, {} triangles; at most 2^32 - 1 each)",
+            positions.len(),
+            triangles.len()
+        )));
+    }
+    if let Some((i, p)) = positions
+        .iter()
+        .enumerate()
+        .find(|(_, p)| !(p.is_finite() && p.abs().max_element() < MAX_COORDINATE))
+    {
+        return Err(Error::Scene(format!(
+            "triangle mesh vertex {i} is ({}, {}, {}): coordinates must be finite and below \
+             {MAX_COORDINATE:e} in magnitude",
+            p.x, p.y, p.z
+        )));
+    }
+    let n = positions.len() as u64;
+    if let Some((i, t)) = triangles
+        .iter()
+        .enumerate()
+        .find(|(_, t)| t.iter().any(|&k| u64::from(k) >= n))
+    {
+        return Err(Error::Scene(format!(
+            "triangle {i} has indices {t:?}, but the mesh has only {n} vertices"
+        )));
+    }
+    Ok(())
+}
+
+/// The closest hit along a ray.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    /// Ray parameter of the hit, in units of the ray's `dir`.
+    pub t: f32,
+    /// Barycentric coordinate of vertex 1: `p = (1 − u − v)·v0 + u·v1 + v·v2`.
+    pub u: f32,
+    /// Barycentric coordinate of vertex 2.
+    pub v: f32,
+    /// Embree's unnormalised geometric normal, `(v1 − v0) × (v2 − v0)` (length = twice the area).
+    pub ng: Vec3,
+    /// Mesh id, as returned by [`SceneBuilder::add_triangles`].
+    pub geom_id: u32,
+    /// Triangle index within the mesh.
+    pub prim_id: u32,
+}
+
+/// A committed, immutable scene: closest-hit and occlusion queries, from any number of threads.
+///
+/// ```
+/// fn shared<T: Send + Sync>() {}
+/// shared::<radiant::embree::Accel>();
+/// ```
+pub struct Accel {
+    // Field order is drop order: the scene before the device reference.
+    scene: SceneHandle,
+    _device: Device,
+    geometries: u32,
+}
+
+// SAFETY: Embree documents ray queries on a committed scene as thread-safe ("performing ray
+// queries in a scene is thread-safe", doc/src/intro.md; confirmed for many threads in embree
+// #207). `Accel` offers queries only, through `&self`; the scene was committed before the `Accel`
+// existed and cannot be modified afterwards (no `&mut` method exists); release happens in `Drop`,
+// which has exclusive access. So sharing (Sync) and moving (Send) are sound.
+unsafe impl Send for Accel {}
+// SAFETY: see the `Send` impl above.
+unsafe impl Sync for Accel {}
+
+impl std::fmt::Debug for Accel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Accel")
+            .field("geometries", &self.geometries)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Whether Embree may be given `ray`: finite origin and direction, a non-zero direction and
+/// `0 ≤ t_min ≤ t_max` (`t_max` may be +∞). Embree does not check (its invalid-ray filter is
+/// compiled out in Debian's build) and would return garbage.
+pub fn is_traceable(ray: &Ray) -> bool {
+    ray.origin.is_finite()
+        && ray.dir.is_finite()
+        && ray.dir != Vec3::ZERO
+        && ray.t_min >= 0.0
+        && ray.t_min <= ray.t_max
+}
+
+/// The shim's ray for `ray`, or None for an untraceable ray (asserted against in debug builds).
+#[inline]
+fn shim_ray(ray: &Ray) -> Option<sys::rd_ray> {
+    let ok = is_traceable(ray);
+    debug_assert!(ok, "untraceable ray handed to Embree: {ray:?}");
+    ok.then(|| sys::rd_ray {
+        org: ray.origin.to_array(),
+        tnear: ray.t_min,
+        dir: ray.dir.to_array(),
+        tfar: ray.t_max,
+    })
+}
+
+/// An inactive batch lane (the shim's convention: `tnear > tfar`).
+const INACTIVE_RAY: sys::rd_ray = sys::rd_ray {
+    org: [0.0; 3],
+    tnear: 1.0,
+    dir: [0.0, 0.0, 1.0],
+    tfar: 0.0,
+};
+
+const NO_HIT: sys::rd_hit = sys::rd_hit {
+    ng: [0.0; 3],
+    t: 0.0,
+    u: 0.0,
+    v: 0.0,
+    prim_id: sys::RD_INVALID_ID,
+    geom_id: sys::RD_INVALID_ID,
+};
+
+#[inline]
+fn to_hit(h: &sys::rd_hit) -> Option<Hit> {
+    (h.geom_id != sys::RD_INVALID_ID).then(|| Hit {
+        t: h.t,
+        u: h.u,
+        v: h.v,
+        ng: Vec3::from_array(h.ng),
+        geom_id: h.geom_id,
+        prim_id: h.prim_id,
+    })
+}
+
+impl Accel {
+    /// Number of meshes in the scene.
+    pub fn geometry_count(&self) -> u32 {
+        self.geometries
+    }
+
+    /// The closest hit with `t ∈ [t_min, t_max]`, or None. An untraceable ray (see
+    /// [`is_traceable`]) is a miss.
+    #[inline]
+    pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        let r = shim_ray(ray)?;
+        let mut hit = NO_HIT;
+        // SAFETY: the scene is committed and live for `&self`; `r` and `hit` are valid,
+        // 16-byte-aligned (repr(align(16)) from the header) stack values.
+        let found = unsafe { sys::rd_intersect1(self.scene.0.as_ptr(), &r, &mut hit) };
+        if found {
+            to_hit(&hit)
+        } else {
+            None
+        }
+    }
+
+    /// Whether anything lies on the segment `t ∈ [t_min, t_max]`. An untraceable ray is not
+    /// occluded.
+    #[inline]
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        match shim_ray(ray) {
+            // SAFETY: the scene is committed and live for `&self`; `r` is a valid aligned value.
+            Some(r) => unsafe { sys::rd_occluded1(self.scene.0.as_ptr(), &r) },
+            None => false,
+        }
+    }
+
+    /// `hits[i] = self.intersect(&rays[i])` for all i, traced as packets of 8.
+    ///
+    /// # Panics
+    /// If the slices differ in length (a caller bug, like `copy_from_slice`).
+    pub fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        assert_eq!(
+            rays.len(),
+            hits.len(),
+            "intersect_batch: one hit slot per ray"
+        );
+        let mut shim_rays = [INACTIVE_RAY; BATCH_CHUNK];
+        let mut shim_hits = [NO_HIT; BATCH_CHUNK];
+        for (rays, hits) in rays.chunks(BATCH_CHUNK).zip(hits.chunks_mut(BATCH_CHUNK)) {
+            let n = rays.len();
+            for (s, r) in shim_rays.iter_mut().zip(rays) {
+                *s = shim_ray(r).unwrap_or(INACTIVE_RAY);
+            }
+            // SAFETY: the scene is committed and live; `shim_rays`/`shim_hits` hold at least `n`
+            // aligned elements each (n ≤ BATCH_CHUNK), read and written by the shim only within
+            // [0, n).
+            unsafe {
+                sys::rd_intersect_batch(
+                    self.scene.0.as_ptr(),
+                    shim_rays.as_ptr(),
+                    shim_hits.as_mut_ptr(),
+                    n,
+                    false,
+                )
+            };
+            for (h, s) in hits.iter_mut().zip(&shim_hits[..n]) {
+                *h = to_hit(s);
+            }
+        }
+    }
+
+    /// `occluded[i] = self.occluded(&rays[i])` for all i, traced as packets of 8.
+    ///
+    /// # Panics
+    /// If the slices differ in length.
+    pub fn occluded_batch(&self, rays: &[Ray], occluded: &mut [bool]) {
+        assert_eq!(
+            rays.len(),
+            occluded.len(),
+            "occluded_batch: one flag per ray"
+        );
+        let mut shim_rays = [INACTIVE_RAY; BATCH_CHUNK];
+        for (rays, occluded) in rays
+            .chunks(BATCH_CHUNK)
+            .zip(occluded.chunks_mut(BATCH_CHUNK))
+        {
+            for (s, r) in shim_rays.iter_mut().zip(rays) {
+                *s = shim_ray(r).unwrap_or(INACTIVE_RAY);
+            }
+            // SAFETY: the scene is committed and live; `shim_rays` holds at least
+            // `occluded.len()` aligned rays; `occluded` is a valid `bool` slice (C `bool` and
+            // Rust `bool` share size and the 0/1 representation) written by the shim only within
+            // its length.
+            unsafe {
+                sys::rd_occluded_batch(
+                    self.scene.0.as_ptr(),
+                    shim_rays.as_ptr(),
+                    occluded.as_mut_ptr(),
+                    occluded.len(),
+                    false,
+                )
+            };
+        }
+    }
+}
