@@ -36,3 +36,45 @@ pub const ROULETTE: u32 = 6;
 pub const fn bounce(k: u32) -> u32 {
     BOUNCE_BASE + k * PER_BOUNCE
 }
+
+/// First dimension of the 2-D pair that dimension `d` belongs to (film position, light position,
+/// BSDF direction), or `None` for a 1-D decision. Generators that stratify pairs jointly
+/// (jittered, padded Sobol' tuples) read the pairing from here.
+pub const fn pair_start(d: u32) -> Option<u32> {
+    if d < BOUNCE_BASE {
+        return if d >= FILM && d < FILM + 2 {
+            Some(FILM)
+        } else {
+            None
+        };
+    }
+    let offset = (d - BOUNCE_BASE) % PER_BOUNCE;
+    let block = d - offset;
+    if offset == LIGHT_POSITION || offset == LIGHT_POSITION + 1 {
+        Some(block + LIGHT_POSITION)
+    } else if offset == BSDF_DIRECTION || offset == BSDF_DIRECTION + 1 {
+        Some(block + BSDF_DIRECTION)
+    } else {
+        None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pairs_are_the_film_light_position_and_bsdf_direction() {
+        assert_eq!(pair_start(0), Some(0));
+        assert_eq!(pair_start(1), Some(0));
+        for k in [0u32, 1, 7, 30] {
+            let b = bounce(k);
+            assert_eq!(pair_start(b + LIGHT_CHOICE), None);
+            assert_eq!(pair_start(b + LIGHT_POSITION), Some(b + LIGHT_POSITION));
+            assert_eq!(pair_start(b + LIGHT_POSITION + 1), Some(b + LIGHT_POSITION));
+            assert_eq!(pair_start(b + BSDF_LOBE), None);
+            assert_eq!(pair_start(b + BSDF_DIRECTION + 1), Some(b + BSDF_DIRECTION));
+            assert_eq!(pair_start(b + ROULETTE), None);
+        }
+    }
+}

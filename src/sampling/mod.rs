@@ -3,33 +3,96 @@
 //! Contract: a [`SampleStream`] is opened for one (pixel, sample index) or one light path index; it
 //! yields values in [0, 1) (never 1.0) by dimension, and [`SampleStream::seek`] moves to a dimension
 //! named in [`dimensions`]. A value depends only on (pixel or path index, sample index, dimension,
-//! seed, sampler kind, film resolution): never on thread scheduling, so renders are bitwise
-//! reproducible for any thread count.
+//! seed, sampler kind, film resolution, samples per pixel for `jittered`): never on thread
+//! scheduling, so renders are bitwise reproducible for any thread count. A stream is a small
+//! `Copy` value (≤ 48 bytes); no generator allocates or keeps tables per sampler.
+//!
+//! | kind       | pixel sample (x, y, s)                              | light path p (VPL set k: p ∈ [kN, (k+1)N)) |
+//! |------------|-----------------------------------------------------|-------------------------------------|
+//! | `random`   | PCG32 stream keyed by (seed, x, y, s); dim d = output d | PCG32 stream keyed by (seed′, p)   |
+//! | `jittered` | n strata per 2-D pair / 1-D decision, shuffled per pair and pixel, for dims < `bounce(4)`; hashed random above | as `random` |
+//! | `halton`   | global scrambled Halton, index `s·2^j3^k + i_p` (pixel's own residue class) | global scrambled Halton, index p |
+//! | `sobol`    | Owen-scrambled Sobol' (Burley), index s, scramble seed per pixel | one Owen-scrambled Sobol' sequence, index p |
+//! | `lattice`  | Korobov lattice sequence `{Φ_2(s)·g}`, Cranley–Patterson shift per pixel | the same sequence, index p, one shift |
+//!
+//! seed′ = a hash of (seed, "light"): camera and light paths are scrambled independently, so the
+//! k-th sample of a pixel can be paired with VPL set k without the two being correlated.
+//!
+//! Per-pixel enumeration, the decision:
+//! - `sobol` gives each pixel the whole Sobol' sequence under its own Owen scramble (seed hashed
+//!   from the pixel), not a subsequence of one film-wide sequence enumerated in elementary
+//!   intervals (Grünschloß et al. 2012, pbrt-v4 `SobolSampler`). With 32-bit indices the
+//!   film-wide enumeration leaves `2^32 / 4^m` samples per pixel at a resolution of 2^m (only 2^12
+//!   for 1024 × 1024), while the per-pixel scramble gives every pixel 2^32 samples whose first 2^m
+//!   form a (0, m, 2)-net inside the pixel. Neighbouring pixels are decorrelated by the scramble,
+//!   which is also what Burley (2020) and pbrt-v4's `PaddedSobolSampler` do. The pixel's k-th
+//!   sample is simply index k.
+//! - `halton` does enumerate one global sequence per pixel (pbrt-v4 `HaltonSampler`): the Halton
+//!   radical inverses invert cheaply digit by digit, and indices stay below 2^64 for 2^32 samples
+//!   per pixel. See [`halton`] for where it differs from pbrt-v4.
+//! - `lattice` shifts one lattice sequence per pixel: a shifted lattice stays a lattice.
+//!
+//! Where this differs from pbrt-v4 overall: pbrt-v4's default is `zsobol` (Morton-ordered
+//! global Sobol', Ahmed & Wonka 2020), which spreads a pixel's samples blue-noise-like across
+//! neighbours; radiant keeps each pixel's k-th sample at index k so it can be tied to VPL set k
+//! (interleaved sampling across passes). Values are 24-bit (`(v >> 8)·2^-24`), so 1.0 never occurs.
+//!
+//! Left out deliberately: the exact full-float mapping of Keller–Wächter–Binder §2.1 (costly,
+//! not needed at 24 bits); Sobol' dimensions beyond [`sobol::SOBOL_DIMENSIONS`] (padding instead).
 
 pub mod dimensions;
+pub mod discrepancy;
 mod distribution;
+pub mod halton;
+mod hash;
+pub mod jittered;
+pub mod lattice;
+pub mod random;
+pub mod sobol;
 pub mod warp;
 
 pub use distribution::Distribution1D;
 
 use glam::Vec2;
+use hash::hash_combine;
+
+/// The largest f32 below 1, `1 − 2^-24`.
+pub const ONE_MINUS_EPSILON: f32 = 1.0 - 1.0 / 16_777_216.0;
 
 /// Which point set feeds the integrators.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
 pub enum SamplerKind {
-    /// Independent pseudo-random numbers.
+    /// Independent pseudo-random numbers (PCG32).
     #[default]
     Random,
+    /// Jittered strata in the first dimensions, pseudo-random above.
+    Jittered,
+    /// Scrambled Halton sequence, enumerated per pixel.
+    Halton,
+    /// Owen-scrambled Sobol' sequence, one scramble per pixel.
+    Sobol,
+    /// Korobov rank-1 lattice sequence, shifted per pixel.
+    Lattice,
 }
 
 impl SamplerKind {
     /// Every kind, for listings and tests.
-    pub const ALL: &'static [SamplerKind] = &[SamplerKind::Random];
+    pub const ALL: &'static [SamplerKind] = &[
+        SamplerKind::Random,
+        SamplerKind::Jittered,
+        SamplerKind::Halton,
+        SamplerKind::Sobol,
+        SamplerKind::Lattice,
+    ];
 
     /// The name used on the command line and in scene files.
     pub fn name(self) -> &'static str {
         match self {
             SamplerKind::Random => "random",
+            SamplerKind::Jittered => "jittered",
+            SamplerKind::Halton => "halton",
+            SamplerKind::Sobol => "sobol",
+            SamplerKind::Lattice => "lattice",
         }
     }
 
@@ -45,31 +108,54 @@ pub struct Sampler {
     kind: SamplerKind,
     seed: u64,
     resolution: (u32, u32),
+    samples_per_pixel: Option<u32>,
+    /// `jittered`: strata per round and grid columns.
+    strata: (u32, u32),
+    /// `halton`: the film-scaled enumeration.
+    halton: halton::PixelLayout,
 }
 
-/// Which sequence a stream enumerates.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Domain {
-    Pixel { x: u32, y: u32, index: u32 },
-    LightPath { index: u64 },
+/// Tags separating the camera and light-path key spaces.
+const CAMERA_PATHS: u64 = 0x6361_6d65_7261;
+const LIGHT_PATHS: u64 = 0x6c69_6768_7400;
+
+/// The per-kind state of one stream.
+#[derive(Clone, Copy, Debug)]
+enum Generator {
+    Random(random::RandomStream),
+    Jittered(jittered::JitteredStream),
+    Halton(halton::HaltonStream),
+    Sobol(sobol::SobolStream),
+    Lattice(lattice::LatticeStream),
 }
 
 /// The values of one pixel sample or one light path, by dimension.
 #[derive(Clone, Copy, Debug)]
 pub struct SampleStream {
-    sampler: Sampler,
-    domain: Domain,
+    generator: Generator,
     dimension: u32,
 }
 
 impl Sampler {
-    /// A sampler of `kind` with `seed`, for a film of `resolution` pixels.
+    /// A sampler of `kind` with `seed`, for a film of `resolution` pixels. The sample count is
+    /// unknown (progressive rendering) until [`Sampler::with_samples_per_pixel`].
     pub fn new(kind: SamplerKind, seed: u64, resolution: (u32, u32)) -> Self {
         Sampler {
             kind,
             seed,
             resolution,
+            samples_per_pixel: None,
+            strata: jittered::strata_grid(None),
+            halton: halton::PixelLayout::new(resolution),
         }
+    }
+
+    /// The same sampler told that each pixel takes `n` samples (0: unknown). Only `jittered`
+    /// uses it (n strata per round); the sequences are extensible and ignore it.
+    pub fn with_samples_per_pixel(mut self, n: u32) -> Self {
+        self.samples_per_pixel = (n > 0).then_some(n);
+        self.strata = jittered::strata_grid(self.samples_per_pixel);
+        self
     }
 
     /// The kind of point set.
@@ -77,20 +163,69 @@ impl Sampler {
         self.kind
     }
 
+    /// The seed.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// The film resolution the sampler enumerates pixels for.
+    pub fn resolution(&self) -> (u32, u32) {
+        self.resolution
+    }
+
+    /// Samples per pixel, if known.
+    pub fn samples_per_pixel(&self) -> Option<u32> {
+        self.samples_per_pixel
+    }
+
     /// Stream of pixel `(x, y)`'s sample number `index`, at dimension 0.
     pub fn pixel_sample(&self, x: u32, y: u32, index: u32) -> SampleStream {
+        let camera = hash_combine(self.seed, CAMERA_PATHS);
+        let pixel_key = hash_combine(hash_combine(camera, x as u64), y as u64);
+        let generator = match self.kind {
+            SamplerKind::Random => Generator::Random(random::RandomStream::new(hash_combine(
+                pixel_key,
+                index as u64,
+            ))),
+            SamplerKind::Jittered => {
+                Generator::Jittered(jittered::JitteredStream::new(pixel_key, index, self.strata))
+            }
+            SamplerKind::Halton => Generator::Halton(halton::HaltonStream::pixel(
+                &self.halton,
+                x,
+                y,
+                index,
+                camera,
+            )),
+            SamplerKind::Sobol => Generator::Sobol(sobol::SobolStream::new(index, pixel_key)),
+            SamplerKind::Lattice => {
+                Generator::Lattice(lattice::LatticeStream::new(index, pixel_key))
+            }
+        };
         SampleStream {
-            sampler: *self,
-            domain: Domain::Pixel { x, y, index },
+            generator,
             dimension: 0,
         }
     }
 
-    /// Stream of light path number `index` (VPL generation), at dimension 0.
+    /// Stream of light path number `index` (VPL generation), at dimension 0: point `index` of one
+    /// global sequence, scrambled independently of the camera paths.
     pub fn light_path(&self, index: u64) -> SampleStream {
+        let light = hash_combine(self.seed, LIGHT_PATHS);
+        // 32-bit sequences: each block of 2^32 paths gets its own scramble.
+        let block = hash_combine(light, index >> 32);
+        let generator = match self.kind {
+            SamplerKind::Random | SamplerKind::Jittered => {
+                Generator::Random(random::RandomStream::new(hash_combine(light, index)))
+            }
+            SamplerKind::Halton => Generator::Halton(halton::HaltonStream::global(index, light)),
+            SamplerKind::Sobol => Generator::Sobol(sobol::SobolStream::new(index as u32, block)),
+            SamplerKind::Lattice => {
+                Generator::Lattice(lattice::LatticeStream::new(index as u32, block))
+            }
+        };
         SampleStream {
-            sampler: *self,
-            domain: Domain::LightPath { index },
+            generator,
             dimension: 0,
         }
     }
@@ -108,40 +243,63 @@ impl SampleStream {
     }
 
     /// Next value in [0, 1).
+    #[inline]
     pub fn next_1d(&mut self) -> f32 {
-        let v = self.value(self.dimension);
-        self.dimension += 1;
-        v
+        let d = self.dimension;
+        self.dimension = d.wrapping_add(1);
+        match &mut self.generator {
+            Generator::Random(g) => g.sample(d),
+            Generator::Jittered(g) => g.sample(d),
+            Generator::Halton(g) => g.sample(d),
+            Generator::Sobol(g) => g.sample(d),
+            Generator::Lattice(g) => g.sample(d),
+        }
     }
 
     /// Next two values, as a point in [0, 1)².
+    #[inline]
     pub fn next_2d(&mut self) -> Vec2 {
         let x = self.next_1d();
         let y = self.next_1d();
         Vec2::new(x, y)
     }
-
-    fn value(&self, dimension: u32) -> f32 {
-        let key = match self.domain {
-            Domain::Pixel { x, y, index } => {
-                mix64(((x as u64) << 32 | y as u64) ^ mix64(index as u64 ^ 0x9e37_79b9_7f4a_7c15))
-            }
-            Domain::LightPath { index } => mix64(index ^ 0x5851_f42d_4c95_7f2d) ^ 0xdead_beef,
-        };
-        let bits = mix64(key ^ mix64(self.sampler.seed ^ mix64(dimension as u64 + 1)));
-        u32_to_unit_f32((bits >> 32) as u32)
-    }
 }
 
 /// Map 32 random bits to [0, 1) without ever returning 1.0: keep the top 24 bits, which f32
-/// represents exactly.
+/// represents exactly: `(v >> 8)·2^-24`.
+#[inline]
 pub fn u32_to_unit_f32(v: u32) -> f32 {
     (v >> 8) as f32 * (1.0 / 16_777_216.0)
 }
 
-/// SplitMix64 finaliser: a bijective 64-bit mix (Steele, Lea, Flood 2014).
-fn mix64(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
+#[cfg(test)]
+pub(crate) mod testing {
+    /// Whether 2^m points (32-bit fixed point) form a (0, m, 2)-net in base 2: exactly one point in
+    /// every elementary interval `[a/2^k, (a+1)/2^k) × [b/2^(m−k), (b+1)/2^(m−k))`, k = 0..=m.
+    pub(crate) fn is_base2_net(points: &[(u32, u32)], m: u32) -> bool {
+        if points.len() != 1 << m {
+            return false;
+        }
+        (0..=m).all(|k| {
+            let mut hit = vec![false; 1 << m];
+            points.iter().all(|&(x, y)| {
+                let cx = if k == 0 { 0 } else { (x >> (32 - k)) as usize };
+                let cy = if k == m {
+                    0
+                } else {
+                    (y >> (32 - (m - k))) as usize
+                };
+                let cell = (cx << (m - k)) | cy;
+                !std::mem::replace(&mut hit[cell], true)
+            })
+        })
+    }
+
+    /// A unit value of the 24-bit grid back to 32-bit fixed point (exact).
+    pub(crate) fn fixed(v: f32) -> u32 {
+        ((v as f64 * 16_777_216.0) as u32) << 8
+    }
 }
+
+#[cfg(test)]
+mod tests;
