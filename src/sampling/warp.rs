@@ -75,6 +75,52 @@ pub fn square_to_uniform_triangle(u: Vec2) -> Vec2 {
     Vec2::new(1.0 - su, u.y * su)
 }
 
+/// 1/Φ with Φ = (1 + √5)/2, the golden ratio: `{i/Φ} = {i·Φ}` spaces azimuths most evenly.
+const INVERSE_GOLDEN_RATIO: f64 = 0.618_033_988_749_894_8;
+
+/// Azimuth `2π·{i/Φ + rotation}` of spherical Fibonacci point i, in f64 so large i keep precision.
+fn fibonacci_azimuth(i: u32, rotation: f32) -> f32 {
+    (2.0 * std::f64::consts::PI * (i as f64 * INVERSE_GOLDEN_RATIO + rotation as f64).fract())
+        as f32
+}
+
+/// Direction with cosine `z` and azimuth `phi`.
+fn direction_from_cos_theta(z: f32, phi: f32) -> Vec3 {
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    Vec3::new(r * phi.cos(), r * phi.sin(), z)
+}
+
+/// Point i (taken mod n) of the spherical Fibonacci set of n points on the unit sphere
+/// (Marques et al., "Spherical Fibonacci Point Sets for Illumination Integrals", CGF 2013):
+/// `z_i = 1 − (2i + 1)/n`, `φ_i = 2π·{i/Φ + rotation}`. `rotation` ∈ [0, 1) turns the set about z
+/// (a random rotation randomises it). Each point stands for solid angle 4π/n. n = 0 counts as 1.
+pub fn spherical_fibonacci_sphere(i: u32, n: u32, rotation: f32) -> Vec3 {
+    let n = n.max(1);
+    let i = i % n;
+    let z = (1.0 - (2.0 * i as f64 + 1.0) / n as f64) as f32;
+    direction_from_cos_theta(z, fibonacci_azimuth(i, rotation))
+}
+
+/// Point i (mod n) of the spherical Fibonacci set on the +z hemisphere, uniform in solid angle:
+/// `z_i = 1 − (i + ½)/n` (the midpoint rule in z = cos θ, whose density is uniform), same φ_i.
+pub fn spherical_fibonacci_uniform_hemisphere(i: u32, n: u32, rotation: f32) -> Vec3 {
+    let n = n.max(1);
+    let i = i % n;
+    let z = (1.0 - (i as f64 + 0.5) / n as f64) as f32;
+    direction_from_cos_theta(z, fibonacci_azimuth(i, rotation))
+}
+
+/// Point i (mod n) of the cosine-weighted spherical Fibonacci set on the +z hemisphere:
+/// `z_i = sqrt(1 − (i + ½)/n)`, same φ_i. Malley's method lifted to the hemisphere: z = cos θ has
+/// density 2z, i.e. z² is uniform, so the midpoint rule is applied to z². Each point carries
+/// weight 1/n for the density `cos θ / π` ([`square_to_cosine_hemisphere_pdf`]).
+pub fn spherical_fibonacci_cosine_hemisphere(i: u32, n: u32, rotation: f32) -> Vec3 {
+    let n = n.max(1);
+    let i = i % n;
+    let z = (1.0 - (i as f64 + 0.5) / n as f64).sqrt() as f32;
+    direction_from_cos_theta(z, fibonacci_azimuth(i, rotation))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -122,5 +168,46 @@ mod tests {
         let n = 128;
         let mean: Vec2 = grid(n).map(square_to_uniform_triangle).sum::<Vec2>() / (n * n) as f32;
         assert!((mean - Vec2::splat(1.0 / 3.0)).length() < 1e-3);
+    }
+
+    #[test]
+    fn spherical_fibonacci_cosine_hemisphere_has_right_moments() {
+        // Under cos θ/π: E[z] = 2/3, E[z²] = 1/2 (exact here: z² is the midpoint rule of a
+        // linear function), E[x] = E[y] = 0. Deterministic set: errors are O(1/n), so 1e-3 at n = 4096.
+        for rotation in [0.0, 0.37] {
+            let n = 4096;
+            let w: Vec<Vec3> = (0..n)
+                .map(|i| spherical_fibonacci_cosine_hemisphere(i, n, rotation))
+                .collect();
+            let mean = w.iter().copied().sum::<Vec3>() / n as f32;
+            let m2 = w.iter().map(|v| (v.z * v.z) as f64).sum::<f64>() / n as f64;
+            assert!(w
+                .iter()
+                .all(|v| (v.length() - 1.0).abs() < 1e-5 && v.z > 0.0));
+            assert!((mean.z - 2.0 / 3.0).abs() < 1e-3, "E[z] {}", mean.z);
+            assert!((m2 - 0.5).abs() < 1e-6, "E[z²] {m2}");
+            assert!(
+                mean.x.abs() < 1e-3 && mean.y.abs() < 1e-3,
+                "E[x,y] {mean:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn spherical_fibonacci_sphere_and_hemisphere_are_uniform() {
+        let n = 4096;
+        let sphere = (0..n)
+            .map(|i| spherical_fibonacci_sphere(i, n, 0.2))
+            .sum::<Vec3>()
+            / n as f32;
+        assert!(sphere.length() < 1e-3);
+        // Uniform hemisphere: E[z] = 1/2, E[z²] = 1/3.
+        let z: Vec<f64> = (0..n)
+            .map(|i| spherical_fibonacci_uniform_hemisphere(i, n, 0.0).z as f64)
+            .collect();
+        assert!((z.iter().sum::<f64>() / n as f64 - 0.5).abs() < 1e-6);
+        assert!((z.iter().map(|z| z * z).sum::<f64>() / n as f64 - 1.0 / 3.0).abs() < 1e-3);
+        // n = 0 counts as one point: z = 0, φ = 0.
+        assert!((spherical_fibonacci_sphere(3, 0, 0.0) - Vec3::X).length() < 1e-6);
     }
 }
