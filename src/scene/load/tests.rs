@@ -1,0 +1,2 @@
+//! Tests of the whole loading path.
+use super::*;
