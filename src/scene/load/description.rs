@@ -243,8 +243,10 @@ pub(crate) fn parse_scene_toml(path: &Path, text: &str) -> Result<SceneDescripti
     let resolution = match &raw.film {
         Some(film) => {
             let [w, h] = *film.resolution.get_ref();
-            validate_resolution(w, h)
-                .map_err(|e| src.error(&film.resolution.span(), e.to_string()))?;
+            validate_resolution(w, h).map_err(|e| match e {
+                Error::Settings(msg) => src.error(&film.resolution.span(), msg),
+                other => other,
+            })?;
             (w, h)
         }
         None => DEFAULT_RESOLUTION,
@@ -263,8 +265,10 @@ pub(crate) fn parse_scene_toml(path: &Path, text: &str) -> Result<SceneDescripti
     };
     // The relations between the vectors (eye ≠ target, up not along the view) are the camera's
     // own checks; report them at the [camera] section.
-    Camera::new(&camera, resolution.0, resolution.1)
-        .map_err(|e| src.error(&cam_span, format!("in [camera]: {e}")))?;
+    Camera::new(&camera, resolution.0, resolution.1).map_err(|e| match e {
+        Error::Settings(msg) => src.error(&cam_span, format!("in [camera]: {msg}")),
+        other => other,
+    })?;
 
     let render = match raw.render {
         Some(r) => {

@@ -2,7 +2,7 @@
 //!
 //! A scene is a folder with a `scene.toml` that names the camera, film, optional render
 //! defaults, lights, and the OBJ files holding the geometry. Everything is read through one
-//! [`resolve::Resolver`], so the embedded Cornell box ([`load_embedded`]) and scenes on disk
+//! resolver (`resolve.rs`), so the embedded Cornell box ([`load_embedded`]) and scenes on disk
 //! ([`load_scene_file`]) go through the same parsing code. The result is a [`LoadedScene`]: one
 //! merged [`TriangleMesh`], the materials it indexes, and the lights.
 //!
@@ -47,7 +47,7 @@
 //!
 //! # Geometry
 //!
-//! OBJ and MTL are described in [`obj`] and [`mtl`] (which statements are read, which are
+//! OBJ and MTL are described in the docs of `obj.rs` and `mtl.rs` (which statements are read, which are
 //! ignored, which are errors). Decisions taken here:
 //! - **One mesh.** All OBJ files are merged into one [`TriangleMesh`]; materials of every file
 //!   are concatenated, and faces without `usemtl` share one default grey diffuse material
