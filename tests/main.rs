@@ -1,1 +1,10 @@
+//! radiant's integration tests: one binary (ripgrep's layout), one module per concern.
 
+mod util;
+
+/// Closed-form scenes: white furnace, irradiance under a large emitter.
+mod analytic;
+/// The command line: outputs, exit codes, messages, determinism, oiiotool checks.
+mod cli;
+/// The Cornell box: agreement with an independent renderer, scale invariance.
+mod cornell;

@@ -94,7 +94,17 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
         s.rays_per_second() * 1e-6,
         s.threads
     );
-    eprintln!("  scene: {}", scene.stats());
+    let ls = scene.stats();
+    eprintln!(
+        "  scene: {} triangles, {} lights, {} degenerate triangles skipped{}",
+        ls.triangles,
+        scene.lights().lights().len(),
+        ls.degenerate_triangles,
+        match ls.degenerate_examples.first() {
+            Some(loc) => format!(" (first at {loc})"),
+            None => String::new(),
+        }
+    );
     if s.rays.invalid_samples > 0 || s.rays.capped_paths > 0 {
         eprintln!(
             "  warning: {} invalid (NaN/Inf/negative) samples, {} paths cut by the safety depth cap",
