@@ -160,7 +160,9 @@ pub fn render(
         .map_err(|e| Error::Settings(format!("cannot start {threads} threads: {e}")))?;
 
     let integrator = Integrator::new(settings.integrator, settings.max_depth);
-    let sampler = Sampler::new(settings.sampler, settings.seed, (width, height));
+    // Stratifying kinds (jittered) need the sample count; 0 = unknown (time-limited renders).
+    let sampler = Sampler::new(settings.sampler, settings.seed, (width, height))
+        .with_samples_per_pixel(planned.map(|p| p.min(u32::MAX as u64) as u32).unwrap_or(0));
     let plan = integrator.plan(scene);
     observer.started(&plan);
 

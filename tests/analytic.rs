@@ -206,3 +206,99 @@ fn floor_under_square_emitter_matches_closed_form_irradiance() {
         4.0,
     );
 }
+
+/// Lossless mirrors and glass leave a uniform radiance field uniform: inside the furnace, a
+/// glass ball (η = 1.5) and a perfect mirror ball in view change nothing, so every pixel still
+/// sees L_e/(1 − ρ). This exercises specular chains (refraction in and out, total internal
+/// reflection, mirror bounces) and the radiance scaling by η² inside the glass.
+#[test]
+fn furnace_with_glass_and_mirror_balls_stays_uniform() {
+    let rho = 0.5f32;
+    let (mut positions, mut triangles) = inward_sphere(1.0, 24, 48);
+    let wall = triangles.len();
+    let mut material = vec![0u32; wall];
+    for (center, id) in [
+        (Vec3::new(-0.25, 0.0, 0.45), 1u32),
+        (Vec3::new(0.28, 0.05, 0.5), 2),
+    ] {
+        let (p, t) = inward_sphere(0.22, 16, 32);
+        let base = positions.len() as u32;
+        positions.extend(p.into_iter().map(|q| q + center));
+        // Reverse the winding: these balls face outward.
+        triangles.extend(t.iter().map(|t| [base + t[0], base + t[2], base + t[1]]));
+        material.extend(std::iter::repeat_n(id, t.len()));
+    }
+    let le = Vec3::new(1.0, 0.5, 0.25);
+    let materials = vec![
+        MaterialParams {
+            name: "furnace".into(),
+            kd: Vec3::splat(rho),
+            ke: le,
+            ..Default::default()
+        },
+        MaterialParams {
+            name: "glass".into(),
+            kd: Vec3::ZERO,
+            illum: 7,
+            ni: 1.5,
+            ..Default::default()
+        },
+        MaterialParams {
+            name: "mirror".into(),
+            kd: Vec3::ZERO,
+            ks: Vec3::ONE,
+            illum: 3,
+            ..Default::default()
+        },
+    ];
+    let camera = CameraDesc {
+        eye: Vec3::new(0.0, 0.0, -0.4),
+        target: Vec3::new(0.0, 0.0, 0.5),
+        up: Vec3::Y,
+        fov_y_degrees: 60.0,
+    };
+    let scene = Scene::new(description(
+        "specular-furnace",
+        camera,
+        positions,
+        triangles,
+        material,
+        materials,
+    ))
+    .unwrap();
+    assert!(scene.features().specular);
+    let m = measure(
+        &scene,
+        &RenderSettings {
+            spp: Some(64),
+            seed: 2,
+            ..Default::default()
+        },
+    );
+    assert_eq!(m.invalid, 0);
+    let expected = le.as_dvec3() / (1.0 - rho as f64);
+    eprintln!(
+        "specular furnace: {:?} ± {:?}, expected {:?}",
+        m.mean, m.std_error, expected
+    );
+    assert_within(
+        "furnace with glass and mirror",
+        m.mean,
+        expected,
+        m.std_error,
+        4.0,
+    );
+    // The balls fill a good part of the view, so the test is about them, not the wall.
+    let cam = radiant::camera::Camera::new(scene.camera(), 32, 32).unwrap();
+    let mut seen = [0usize; 3];
+    for y in 0..32 {
+        for x in 0..32 {
+            let ray = cam.generate_ray(glam::Vec2::new(x as f32 + 0.5, y as f32 + 0.5));
+            seen[scene.intersect(&ray).unwrap().material as usize] += 1;
+        }
+    }
+    assert!(
+        seen[1] > 100 && seen[2] > 100,
+        "pixels per material (wall, glass, mirror): {seen:?}"
+    );
+}
