@@ -8,7 +8,7 @@ use crate::sampling::warp::{square_to_cosine_hemisphere, square_to_cosine_hemisp
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
 
-/// Lambertian BSDF with albedo ρ ∈ [0,1]³.
+/// Lambertian BSDF with albedo ρ (each channel between 0 and 1).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Diffuse {
     /// Albedo ρ (`Kd`).

@@ -262,16 +262,13 @@ impl Material {
 
 impl Bsdf {
     /// `f_s(wo, wi)` of the non-delta lobes (zero for mirror and glass). Local directions, both
-    /// pointing away from the surface.
-    pub fn eval(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> Vec3 {
+    /// pointing away from the surface. The mode is accepted for symmetry with
+    /// [`Bsdf::sample`]: every non-delta lobe here is reciprocal, so both modes agree.
+    pub fn eval(&self, wo: Vec3, wi: Vec3, _mode: TransportMode) -> Vec3 {
         match self {
             Bsdf::Diffuse(b) => b.eval(wo, wi),
             Bsdf::Glossy(b) => b.eval(wo, wi),
-            Bsdf::Mirror(_) => Vec3::ZERO,
-            Bsdf::Dielectric(_) => {
-                let _ = mode;
-                Vec3::ZERO
-            }
+            Bsdf::Mirror(_) | Bsdf::Dielectric(_) => Vec3::ZERO,
         }
     }
 
