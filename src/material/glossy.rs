@@ -17,7 +17,9 @@
 //!
 //! Numerics for stiff lobes (Ns up to 1e4 and beyond): the sampler forms `sin² α = −expm1(2 ln u /
 //! (n+1))` instead of `1 − cos² α` (which cancels catastrophically when cos α ≈ 1 − 1e-5), and the
-//! evaluation forms `cos^n α` in f64.
+//! evaluation forms `cos^n α` in f64 from renormalised directions: a direction of length 1 + 1e-7
+//! (ordinary f32 rounding) would otherwise scale the lobe by (1 + 1e-7)^n, 1e-3 at n = 1e4, which
+//! the chi-square test detected as a 1.5e-4 error in the lobe's total probability.
 
 use super::{luminance, reflect_local, reflection_configuration, BsdfSample};
 use crate::geometry::Frame;
@@ -52,10 +54,11 @@ impl Glossy {
         }
     }
 
-    /// `cos^n α` with `cos α = wi·R(wo)`, in f64 (see module doc), 0 beyond 90°.
+    /// `cos^n α` with `cos α = ŵi·R(ŵo)`, in f64 with both directions renormalised (see module
+    /// doc), 0 beyond 90°.
     fn phong_cosine_power(&self, wo: Vec3, wi: Vec3) -> f64 {
-        let r = reflect_local(wo).as_dvec3();
-        let cos_alpha = r.dot(wi.as_dvec3()).min(1.0);
+        let r = reflect_local(wo).as_dvec3().normalize_or_zero();
+        let cos_alpha = r.dot(wi.as_dvec3().normalize_or_zero()).min(1.0);
         if cos_alpha <= 0.0 {
             0.0
         } else {
@@ -112,13 +115,18 @@ impl Glossy {
     }
 
     /// Direction with density `(n+1)/(2π) cos^n α` around `R(wo)` (over the whole sphere of
-    /// directions with α < 90°): `cos α = u^(1/(n+1))`, φ = 2π u₂.
+    /// directions with α < 90°): `cos α = u^(1/(n+1))`, φ = 2π u₂. Formed as
+    /// `r + (r (cos α − 1) + sin α (s cos φ + t sin φ))` with `cos α − 1 = expm1(ln u/(n+1))`, so
+    /// the only rounding of the narrow lobe's offset from r is the final one: f32 cannot hold
+    /// `cos α` near 1 to better than 6e-8, which is 1e-3 of `1 − cos α` at n = 1e4.
     fn sample_phong_lobe(&self, wo: Vec3, u: Vec2) -> Vec3 {
         let log_u = u.x.max(f32::MIN_POSITIVE).ln() / (self.exponent + 1.0);
-        let cos_alpha = log_u.exp();
+        let cos_alpha_minus_one = log_u.exp_m1();
         let sin_alpha = (-(2.0 * log_u).exp_m1()).max(0.0).sqrt();
         let phi = 2.0 * PI * u.y;
-        let local = Vec3::new(sin_alpha * phi.cos(), sin_alpha * phi.sin(), cos_alpha);
-        Frame::from_normal(reflect_local(wo)).to_world(local)
+        let frame = Frame::from_normal(reflect_local(wo).normalize());
+        let offset =
+            frame.n * cos_alpha_minus_one + (frame.s * phi.cos() + frame.t * phi.sin()) * sin_alpha;
+        frame.n + offset
     }
 }

@@ -3,7 +3,7 @@
 //! directions adapted to peaked lobes, with quadrature of densities over its cells.
 
 use crate::geometry::Frame;
-use glam::{Vec2, Vec3};
+use glam::{DVec3, Vec2, Vec3};
 
 /// SplitMix64 (Steele, Lea & Flood 2014): tiny, fixed-seed, statistically adequate for tests, and
 /// independent of the sampling module (which is rewritten elsewhere).
@@ -180,7 +180,9 @@ pub fn sidak_significance(alpha: f64, tests: usize) -> f64 {
 /// Phong lobe of exponent `n` (or a cosine lobe, n = 1) concentrates, so peaked lobes are
 /// resolved. Any partition is a valid chi-square test; this one merely keeps it sensitive.
 pub struct SpherePartition {
-    frame: Frame,
+    /// Orthonormal (s, t, n) in f64: for Ns = 1e4 the bands near the axis are ~4e-6 wide in z',
+    /// so an f32 frame (error ~6e-8) would misfile a percent of the samples near band edges.
+    frame: [DVec3; 3],
     z_edges: Vec<f64>,
     phi_bins: usize,
     exponent: f64,
@@ -190,15 +192,18 @@ impl SpherePartition {
     /// Partition around unit `axis` adapted to exponent `n`, with `back` bands below the
     /// equator, `front` above and `phi_bins` in azimuth.
     pub fn new(axis: Vec3, n: f32, back: usize, front: usize, phi_bins: usize) -> Self {
-        let n = n as f64;
+        let exponent = n as f64;
         let mut z_edges: Vec<f64> = (0..back).map(|k| -1.0 + k as f64 / back as f64).collect();
-        z_edges.extend((0..=front).map(|k| (k as f64 / front as f64).powf(1.0 / (n + 1.0))));
+        z_edges.extend((0..=front).map(|k| (k as f64 / front as f64).powf(1.0 / (exponent + 1.0))));
         z_edges[back] = 0.0;
+        let f = Frame::from_normal(axis);
+        let n = axis.as_dvec3().normalize();
+        let s = (f.s.as_dvec3() - n * n.dot(f.s.as_dvec3())).normalize();
         SpherePartition {
-            frame: Frame::from_normal(axis),
+            frame: [s, n.cross(s), n],
             z_edges,
             phi_bins,
-            exponent: n,
+            exponent,
         }
     }
 
@@ -206,11 +211,7 @@ impl SpherePartition {
     /// shading plane (world z = 0), across which the BSDF densities jump: the quadrature splits
     /// there instead of smearing the jump over a sub-interval.
     fn horizon_crossings(&self, r: f64, z: f64) -> Vec<f64> {
-        let (s, t, n) = (
-            self.frame.s.as_dvec3(),
-            self.frame.t.as_dvec3(),
-            self.frame.n.as_dvec3(),
-        );
+        let [s, t, n] = self.frame;
         let (a, b, c) = (r * s.z, r * t.z, z * n.z);
         let amplitude = (a * a + b * b).sqrt();
         if amplitude <= 0.0 || (c / amplitude).abs() >= 1.0 {
@@ -232,7 +233,10 @@ impl SpherePartition {
 
     /// Cell of unit direction `w`.
     pub fn cell(&self, w: Vec3) -> usize {
-        let l = self.frame.to_local(w).as_dvec3();
+        // Renormalised: an f32 length error of 6e-8 is 1.4 % of the narrowest band at Ns = 1e4.
+        let w = w.as_dvec3().normalize();
+        let [s, t, n] = self.frame;
+        let l = DVec3::new(w.dot(s), w.dot(t), w.dot(n));
         let z = l.z.clamp(-1.0, 1.0);
         let bands = self.z_edges.len() - 1;
         let band = self.z_edges[1..]
@@ -303,9 +307,9 @@ impl SpherePartition {
                         let mut sum = 0.0;
                         for q in phis.windows(2) {
                             let phi = 0.5 * (q[0] + q[1]);
-                            let local =
-                                Vec3::new((r * phi.cos()) as f32, (r * phi.sin()) as f32, z as f32);
-                            sum += density(self.frame.to_world(local).normalize()) * (q[1] - q[0]);
+                            let [fs, ft, fn_] = self.frame;
+                            let dir = fs * (r * phi.cos()) + ft * (r * phi.sin()) + fn_ * z;
+                            sum += density(dir.as_vec3()) * (q[1] - q[0]);
                         }
                         out[band * self.phi_bins + cell] += sum * w * dz;
                     }

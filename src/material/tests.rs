@@ -124,7 +124,7 @@ fn sampling_matches_pdf_by_chi_square() {
             }
         }
         let mut expected: Vec<f64> = partition
-            .integrate(|wi| case.bsdf.pdf(case.wo, wi) as f64, 8)
+            .integrate(|wi| case.bsdf.pdf(case.wo, wi) as f64, 16)
             .into_iter()
             .map(|p| p * N as f64)
             .collect();
@@ -203,7 +203,7 @@ fn albedo(case: &Case, rng: &mut SplitMix64, n: usize) -> (f64, f64, f64) {
         .partition()
         .integrate(
             |wi| (case.bsdf.eval(case.wo, wi, TransportMode::Radiance).x * wi.z.abs()) as f64,
-            8,
+            16,
         )
         .iter()
         .sum();
