@@ -13,6 +13,20 @@
 //! | `bounce(k) + ROULETTE`             | Russian roulette after vertex k                   |
 //!
 //! with `bounce(k) = BOUNCE_BASE + k·PER_BOUNCE`. Camera vertex k = 0 is the first hit.
+//! Offset 7 of each block is spare. Light paths (VPL generation) number their own dimensions from
+//! 0 in the stream of [`super::Sampler::light_path`].
+//!
+//! How the kinds use the table (see each generator's module doc):
+//!
+//! | kind       | film (0, 1)                         | bounce blocks                                          |
+//! |------------|-------------------------------------|--------------------------------------------------------|
+//! | `random`   | PCG32 outputs 0, 1                  | PCG32 output d                                         |
+//! | `jittered` | n_x × n_y strata                    | 2-D pairs ([`pair_start`]) in n strata, 1-D decisions in n intervals, for k < 4; random above |
+//! | `halton`   | `(Φ_2, Φ_3)` of the pixel's index   | base = d-th prime (to 1024 dimensions), hashed above   |
+//! | `sobol`    | Sobol' dims 0, 1: a (0, 2)-sequence | Sobol' dim d for d < `bounce(7)`; above, 4-D padded tuples aligned to the blocks, pair first |
+//! | `lattice`  | Korobov components a^0, a^1         | component a^d; consecutive pairs are all the (1, a) lattice |
+//!
+//! Put the dimensions that matter most first: low dimensions are the best stratified by every kind.
 
 /// First of the two film dimensions.
 pub const FILM: u32 = 0;
@@ -42,7 +56,7 @@ pub const fn bounce(k: u32) -> u32 {
 /// (jittered, padded Sobol' tuples) read the pairing from here.
 pub const fn pair_start(d: u32) -> Option<u32> {
     if d < BOUNCE_BASE {
-        return if d >= FILM && d < FILM + 2 {
+        return if d.wrapping_sub(FILM) < 2 {
             Some(FILM)
         } else {
             None

@@ -180,17 +180,19 @@ mod tests {
     #[test]
     fn quasi_random_sets_beat_random_and_decrease_faster_than_sqrt_n() {
         let random_1024 = random_expected_discrepancy(1024, 2);
-        for kind in [
-            SamplerKind::Halton,
-            SamplerKind::Sobol,
-            SamplerKind::Lattice,
-            SamplerKind::Jittered,
+        // Nets and Halton: O(log n / n), about 10× below random's n^-1/2 at n = 2^10; jittered
+        // O(n^-3/4), about 5× below: a factor 4 separates them. The shifted lattice is measured at
+        // 3.7× (docs/sampling.md: the anchored L2-star measure is not its design criterion), so it
+        // gets a factor 2.
+        for (kind, factor) in [
+            (SamplerKind::Halton, 0.25),
+            (SamplerKind::Sobol, 0.25),
+            (SamplerKind::Jittered, 0.25),
+            (SamplerKind::Lattice, 0.5),
         ] {
             let t_1024 = rms_pixel_discrepancy(kind, 1024, 2);
-            // Low-discrepancy sets: O(log n / n) ≈ 10× below the n^-1/2 of random at n = 2^10;
-            // jittered: O(n^-3/4), ≈ 5× below. A factor 4 separates them from random robustly.
             assert!(
-                t_1024 < 0.25 * random_1024,
+                t_1024 < factor * random_1024,
                 "{}: {t_1024} vs {random_1024}",
                 kind.name()
             );

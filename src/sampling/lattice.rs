@@ -15,7 +15,8 @@
 //! criterion of Dammertz, Dammertz & Keller, "Efficient Search for Two-Dimensional Rank-1
 //! Lattices with Applications in Graphics") of the (1, a) lattice over all n = 2^4 … 2^20 at once,
 //! since a sequence is used at every power of two; [`search_korobov_multiplier`] reproduces the
-//! search (odd residues below 2^20, then the upper 12 bits for n up to 2^26), and a test checks the
+//! search (odd residues below 2^20, then the upper 12 bits for n up to 2^26; worst ρ = 0.7067 for
+//! n ≤ 2^20, 0.7059 for 2^21 … 2^26), and a test checks the
 //! merit of the constant. Higher-order projections (non-consecutive dimensions, 3-D) are not
 //! optimised.
 //!

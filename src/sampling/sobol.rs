@@ -14,7 +14,7 @@
 //!
 //! Randomisation (Burley 2020, with Vegdahl's improved Laine–Karras hash): the index is shuffled,
 //! `i' = nus(i, h(seed))`, then each dimension is scrambled, `x_d = nus(sobol(i', d), h(seed, d))`,
-//! where `nus` is the hash-based nested uniform scramble of [`super::hash`]. Both are bijections
+//! where `nus` is the hash-based nested uniform scramble (`rev ∘ LK ∘ rev`). Both are bijections
 //! mapping aligned index blocks / elementary intervals onto aligned blocks / elementary intervals,
 //! so any aligned block of 2^m indices is still a (0, m, 2)-net in dimensions 0, 1.
 //!
