@@ -359,3 +359,16 @@ fn print_ns_per_value() {
         );
     }
 }
+
+#[test]
+fn net_check_rejects_pseudo_random_points() {
+    // Guards the net tests against a checker that accepts anything.
+    let sampler = Sampler::new(SamplerKind::Random, 1, (8, 8));
+    let points: Vec<(u32, u32)> = (0..256)
+        .map(|s| {
+            let u = sampler.pixel_sample(0, 0, s).next_2d();
+            (fixed(u.x), fixed(u.y))
+        })
+        .collect();
+    assert!(!is_base2_net(&points, 8));
+}
