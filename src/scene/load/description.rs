@@ -432,8 +432,10 @@ fn key_before(text: &str, offset: usize) -> Option<&str> {
     let eq = before.rfind('=')?;
     let head = before[..eq].trim_end();
     let start = head
-        .rfind(|c: char| !(c.is_ascii_alphanumeric() || c == '_' || c == '-'))
-        .map_or(0, |i| i + 1);
+        .char_indices()
+        .rev()
+        .find(|&(_, c)| !(c.is_ascii_alphanumeric() || c == '_' || c == '-'))
+        .map_or(0, |(i, c)| i + c.len_utf8());
     let key = &head[start..];
     (!key.is_empty()).then_some(key)
 }
@@ -547,6 +549,15 @@ mod tests {
                 "{e}"
             );
         }
+    }
+
+    #[test]
+    fn key_before_handles_non_ascii_text() {
+        assert_eq!(key_before("é = 1", 4), None);
+        assert_eq!(key_before("[a]\nxé_k = 1", 13), Some("_k"));
+        assert_eq!(key_before("éfov_y = 1", 10), Some("fov_y"));
+        let e = err("[camera]\néye = [0, 0, -5]\n");
+        assert!(e.starts_with("s.toml:2:"), "{e}");
     }
 
     #[test]
