@@ -105,6 +105,9 @@ fn render_command(args: RenderArgs) -> Result<ExitCode> {
             None => String::new(),
         }
     );
+    for note in scene.notes() {
+        eprintln!("  note: {note}");
+    }
     if s.rays.invalid_samples > 0 || s.rays.capped_paths > 0 {
         eprintln!(
             "  warning: {} invalid (NaN/Inf/negative) samples, {} paths cut by the safety depth cap",

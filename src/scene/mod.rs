@@ -64,6 +64,7 @@ pub struct Scene {
     accel: Accel,
     features: Features,
     stats: LoadStats,
+    notes: Vec<String>,
 }
 
 impl Scene {
@@ -107,13 +108,22 @@ impl Scene {
             stats,
         } = desc;
         load::validate_resolution(resolution.0, resolution.1)?;
-        let materials: Vec<Material> = materials
-            .iter()
-            .map(|p| {
-                Material::from_params(p)
-                    .map_err(|e| Error::Scene(format!("material \"{}\": {e}", p.name)))
-            })
-            .collect::<Result<_>>()?;
+        let mut notes = Vec::new();
+        let mut built = Vec::with_capacity(materials.len());
+        for p in &materials {
+            let (material, note) = Material::from_params_with_note(p).map_err(|e| {
+                Error::Scene(format!(
+                    "{}: material \"{}\": {e}",
+                    source.display(),
+                    p.name
+                ))
+            })?;
+            if let Some(note) = note {
+                notes.push(format!("material \"{}\": {note}", p.name));
+            }
+            built.push(material);
+        }
+        let materials = built;
         if mesh.material.len() != mesh.triangles.len() {
             return Err(Error::Scene(format!(
                 "{} triangles but {} per-triangle materials",
@@ -178,6 +188,7 @@ impl Scene {
             accel,
             features,
             stats,
+            notes,
         })
     }
 
@@ -283,6 +294,12 @@ impl Scene {
     /// What the scene uses.
     pub fn features(&self) -> Features {
         self.features
+    }
+
+    /// Adjustments made while building (e.g. a glossy material rescaled to conserve energy),
+    /// for the summary.
+    pub fn notes(&self) -> &[String] {
+        &self.notes
     }
 
     /// What loading counted (triangles, degenerate ones skipped, …).
