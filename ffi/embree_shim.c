@@ -39,6 +39,11 @@ _Static_assert(offsetof(struct RTCRayHit, hit) == 48 && offsetof(struct RTCHit, 
                "RTCRayHit layout as documented");
 _Static_assert(_Alignof(struct RTCRayHit8) == 32 && _Alignof(struct RTCRay8) == 32,
                "8-wide packets are 32-byte aligned");
+_Static_assert(sizeof(rd_ray8) == 256 && _Alignof(rd_ray8) == 32 && offsetof(rd_ray8, tfar) == 224,
+               "rd_ray8 layout");
+_Static_assert(sizeof(rd_hit8) == 256 && _Alignof(rd_hit8) == 32 &&
+                   offsetof(rd_hit8, geom_id) == 224,
+               "rd_hit8 layout");
 _Static_assert(RTC_INVALID_GEOMETRY_ID == RD_INVALID_ID, "invalid geometry id");
 _Static_assert(RTC_BUILD_QUALITY_LOW == RD_QUALITY_LOW && RTC_BUILD_QUALITY_MEDIUM == RD_QUALITY_MEDIUM &&
                    RTC_BUILD_QUALITY_HIGH == RD_QUALITY_HIGH,
@@ -297,38 +302,28 @@ bool rd_occluded1(rd_scene *scene, const rd_ray *ray) {
     return r.tfar < 0.0f;
 }
 
-/* Fills lanes [0, n) of an 8-wide packet from rays; lanes past n and inactive rays get valid = 0. */
-static inline void rd_fill_ray8(struct RTCRay8 *r, int valid[8], const rd_ray *rays, size_t n) {
-    for (size_t i = 0; i < 8; i++) {
-        if (i < n && rays[i].tnear <= rays[i].tfar) {
-            const rd_ray *ray = &rays[i];
-            valid[i] = -1;
-            r->org_x[i] = ray->org[0];
-            r->org_y[i] = ray->org[1];
-            r->org_z[i] = ray->org[2];
-            r->tnear[i] = ray->tnear;
-            r->dir_x[i] = ray->dir[0];
-            r->dir_y[i] = ray->dir[1];
-            r->dir_z[i] = ray->dir[2];
-            r->tfar[i] = ray->tfar;
-        } else {
-            /* Embree may still load inactive lanes: keep them finite and empty. */
-            valid[i] = 0;
-            r->org_x[i] = r->org_y[i] = r->org_z[i] = 0.0f;
-            r->dir_x[i] = r->dir_y[i] = 0.0f;
-            r->dir_z[i] = 1.0f;
-            r->tnear[i] = 0.0f;
-            r->tfar[i] = -1.0f;
-        }
+/* Copies a shim packet into Embree's: whole 8-float arrays (vectorised by the compiler), the
+ * fields the shim does not expose set to their neutral values, and the active-lane mask. */
+static inline void rd_fill_ray8(struct RTCRay8 *r, int valid[8], const rd_ray8 *p) {
+    for (int i = 0; i < 8; i++) {
+        r->org_x[i] = p->org_x[i];
+        r->org_y[i] = p->org_y[i];
+        r->org_z[i] = p->org_z[i];
+        r->tnear[i] = p->tnear[i];
+        r->dir_x[i] = p->dir_x[i];
+        r->dir_y[i] = p->dir_y[i];
+        r->dir_z[i] = p->dir_z[i];
         r->time[i] = 0.0f;
+        r->tfar[i] = p->tfar[i];
         r->mask[i] = 0xFFFFFFFFu;
         r->id[i] = 0;
         r->flags[i] = 0;
+        valid[i] = p->tnear[i] <= p->tfar[i] ? -1 : 0;
     }
 }
 
-void rd_intersect_batch(rd_scene *scene, const rd_ray *rays, rd_hit *hits, size_t count,
-                        bool coherent) {
+void rd_intersect8(rd_scene *scene, const rd_ray8 *packets, rd_hit8 *hits, size_t count,
+                   bool coherent) {
     RTCScene s = (RTCScene)scene;
 #if RTC_VERSION_MAJOR >= 4
     struct RTCIntersectArguments args;
@@ -340,12 +335,11 @@ void rd_intersect_batch(rd_scene *scene, const rd_ray *rays, rd_hit *hits, size_
     context.flags = RD_QUERY_FLAGS(coherent);
 #endif
     RD_FLOAT_ENV_ENTER;
-    for (size_t base = 0; base < count; base += 8) {
-        size_t n = count - base < 8 ? count - base : 8;
+    for (size_t p = 0; p < count; p++) {
         struct RTCRayHit8 rh;
         _Alignas(32) int valid[8];
-        rd_fill_ray8(&rh.ray, valid, rays + base, n);
-        for (size_t i = 0; i < 8; i++) {
+        rd_fill_ray8(&rh.ray, valid, &packets[p]);
+        for (int i = 0; i < 8; i++) {
             rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
             rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
         }
@@ -354,24 +348,23 @@ void rd_intersect_batch(rd_scene *scene, const rd_ray *rays, rd_hit *hits, size_
 #else
         rtcIntersect8(valid, s, &context, &rh);
 #endif
-        for (size_t i = 0; i < n; i++) {
-            rd_hit *hit = &hits[base + i];
-            hit->geom_id = rh.hit.geomID[i];
-            if (rh.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) continue;
-            hit->ng[0] = rh.hit.Ng_x[i];
-            hit->ng[1] = rh.hit.Ng_y[i];
-            hit->ng[2] = rh.hit.Ng_z[i];
-            hit->t = rh.ray.tfar[i];
-            hit->u = rh.hit.u[i];
-            hit->v = rh.hit.v[i];
-            hit->prim_id = rh.hit.primID[i];
+        rd_hit8 *h = &hits[p];
+        for (int i = 0; i < 8; i++) {
+            h->ng_x[i] = rh.hit.Ng_x[i];
+            h->ng_y[i] = rh.hit.Ng_y[i];
+            h->ng_z[i] = rh.hit.Ng_z[i];
+            h->t[i] = rh.ray.tfar[i];
+            h->u[i] = rh.hit.u[i];
+            h->v[i] = rh.hit.v[i];
+            h->prim_id[i] = rh.hit.primID[i];
+            h->geom_id[i] = rh.hit.geomID[i];
         }
     }
     RD_FLOAT_ENV_LEAVE;
 }
 
-void rd_occluded_batch(rd_scene *scene, const rd_ray *rays, bool *occluded, size_t count,
-                       bool coherent) {
+void rd_occluded8(rd_scene *scene, const rd_ray8 *packets, bool *occluded, size_t count,
+                  bool coherent) {
     RTCScene s = (RTCScene)scene;
 #if RTC_VERSION_MAJOR >= 4
     struct RTCOccludedArguments args;
@@ -383,18 +376,17 @@ void rd_occluded_batch(rd_scene *scene, const rd_ray *rays, bool *occluded, size
     context.flags = RD_QUERY_FLAGS(coherent);
 #endif
     RD_FLOAT_ENV_ENTER;
-    for (size_t base = 0; base < count; base += 8) {
-        size_t n = count - base < 8 ? count - base : 8;
+    for (size_t p = 0; p < count; p++) {
         struct RTCRay8 r;
         _Alignas(32) int valid[8];
-        rd_fill_ray8(&r, valid, rays + base, n);
+        rd_fill_ray8(&r, valid, &packets[p]);
 #if RTC_VERSION_MAJOR >= 4
         rtcOccluded8(valid, s, &r, &args);
 #else
         rtcOccluded8(valid, s, &context, &r);
 #endif
-        /* Inactive lanes keep tfar = their input (>= 0 or -1 for padding): mark them free. */
-        for (size_t i = 0; i < n; i++) occluded[base + i] = valid[i] && r.tfar[i] < 0.0f;
+        /* Embree sets tfar = -inf on occluded active lanes; inactive lanes keep their input. */
+        for (int i = 0; i < 8; i++) occluded[8 * p + i] = valid[i] != 0 && r.tfar[i] < 0.0f;
     }
     RD_FLOAT_ENV_LEAVE;
 }

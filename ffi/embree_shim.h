@@ -29,7 +29,7 @@ typedef struct rd_scene_s rd_scene;
 #define RD_QUALITY_HIGH 2
 
 /* A ray segment org + t*dir, t in [tnear, tfar]. 32 bytes, 16-byte aligned, in both Embree
- * majors. In a batch, a ray with tnear > tfar is inactive: it is not traced and reports a miss. */
+ * majors. */
 typedef struct __attribute__((aligned(16))) rd_ray {
     float org[3];
     float tnear;
@@ -98,14 +98,42 @@ bool rd_intersect1(rd_scene *scene, const rd_ray *ray, rd_hit *hit);
 /* True when anything blocks the segment. Same float-environment handling as rd_intersect1. */
 bool rd_occluded1(rd_scene *scene, const rd_ray *ray);
 
-/* Closest hits of `count` rays, traced as packets of 8; hits[i].geom_id == RD_INVALID_ID for a
- * miss or an inactive ray. `coherent` passes Embree's coherence hint. */
-void rd_intersect_batch(rd_scene *scene, const rd_ray *rays, rd_hit *hits, size_t count,
-                        bool coherent);
+/* Eight rays in structure-of-arrays form, the layout Embree's 8-wide kernels read; the caller
+ * transposes while converting its own rays, so the shim only copies whole arrays. A lane with
+ * tnear > tfar (or NaN) is inactive: not traced, reported as a miss / not occluded. */
+typedef struct __attribute__((aligned(32))) rd_ray8 {
+    float org_x[8];
+    float org_y[8];
+    float org_z[8];
+    float tnear[8];
+    float dir_x[8];
+    float dir_y[8];
+    float dir_z[8];
+    float tfar[8];
+} rd_ray8;
 
-/* Occlusion of `count` segments as packets of 8; occluded[i] false for an inactive ray. */
-void rd_occluded_batch(rd_scene *scene, const rd_ray *rays, bool *occluded, size_t count,
-                       bool coherent);
+/* Eight closest hits; geom_id[i] == RD_INVALID_ID for a miss or an inactive lane (the other
+ * fields of such a lane are unspecified). */
+typedef struct __attribute__((aligned(32))) rd_hit8 {
+    float ng_x[8];
+    float ng_y[8];
+    float ng_z[8];
+    float t[8];
+    float u[8];
+    float v[8];
+    uint32_t prim_id[8];
+    uint32_t geom_id[8];
+} rd_hit8;
+
+/* Closest hits of `count` packets (rtcIntersect8). `coherent` passes Embree's coherence hint.
+ * Float environment as in rd_intersect1, switched once per call. */
+void rd_intersect8(rd_scene *scene, const rd_ray8 *packets, rd_hit8 *hits, size_t count,
+                   bool coherent);
+
+/* Occlusion of `count` packets (rtcOccluded8): occluded[8*p + i] for lane i of packet p, false
+ * for an inactive lane. */
+void rd_occluded8(rd_scene *scene, const rd_ray8 *packets, bool *occluded, size_t count,
+                  bool coherent);
 
 #ifdef __cplusplus
 }

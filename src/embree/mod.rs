@@ -53,10 +53,6 @@ pub const FTZ_DAZ_COST: &str = "see report";
 /// about 1.844e18 (`rtcCommitScene` documentation), so we reject them with a message instead.
 pub const MAX_COORDINATE: f32 = 1.8e18;
 
-/// Rays converted per call into the shim's batch functions: large enough to amortise the call
-/// and the MXCSR switch, small enough for the shim buffers to stay on the stack (2 × 8 KiB).
-const BATCH_CHUNK: usize = 256;
-
 // The shim reads `Vec3` slices as packed xyz floats.
 const _: () = assert!(std::mem::size_of::<Vec3>() == 12 && std::mem::align_of::<Vec3>() == 4);
 
@@ -493,12 +489,14 @@ impl std::fmt::Debug for Accel {
 /// Whether Embree may be given `ray`: finite origin and direction, a non-zero direction and
 /// `0 ≤ t_min ≤ t_max` (`t_max` may be +∞). Embree does not check (its invalid-ray filter is
 /// compiled out in Debian's build) and would return garbage.
+#[inline]
 pub fn is_traceable(ray: &Ray) -> bool {
+    // Non-short-circuit `&`: one branch instead of six on the per-ray path.
     ray.origin.is_finite()
-        && ray.dir.is_finite()
-        && ray.dir != Vec3::ZERO
-        && ray.t_min >= 0.0
-        && ray.t_min <= ray.t_max
+        & ray.dir.is_finite()
+        & (ray.dir != Vec3::ZERO)
+        & (ray.t_min >= 0.0)
+        & (ray.t_min <= ray.t_max)
 }
 
 /// The shim's ray for `ray`, or None for an untraceable ray (asserted against in debug builds).
@@ -514,7 +512,7 @@ fn shim_ray(ray: &Ray) -> Option<sys::rd_ray> {
     })
 }
 
-/// An inactive batch lane (the shim's convention: `tnear > tfar`).
+/// An inactive packet lane (the shim's convention: `tnear > tfar`).
 const INACTIVE_RAY: sys::rd_ray = sys::rd_ray {
     org: [0.0; 3],
     tnear: 1.0,
@@ -586,27 +584,33 @@ impl Accel {
             hits.len(),
             "intersect_batch: one hit slot per ray"
         );
-        let mut shim_rays = [INACTIVE_RAY; BATCH_CHUNK];
-        let mut shim_hits = [NO_HIT; BATCH_CHUNK];
+        let mut packets = [INACTIVE_PACKET; PACKETS_PER_CALL];
+        let mut packet_hits = [NO_HIT8; PACKETS_PER_CALL];
         for (rays, hits) in rays.chunks(BATCH_CHUNK).zip(hits.chunks_mut(BATCH_CHUNK)) {
-            let n = rays.len();
-            for (s, r) in shim_rays.iter_mut().zip(rays) {
-                *s = shim_ray(r).unwrap_or(INACTIVE_RAY);
-            }
-            // SAFETY: the scene is committed and live; `shim_rays`/`shim_hits` hold at least `n`
-            // aligned elements each (n ≤ BATCH_CHUNK), read and written by the shim only within
-            // [0, n).
+            let count = pack_rays(rays, &mut packets);
+            // SAFETY: the scene is committed and live; `packets` and `packet_hits` hold at least
+            // `count` (≤ PACKETS_PER_CALL) 32-byte-aligned packets each, read / written by the
+            // shim only within [0, count).
             unsafe {
-                sys::rd_intersect_batch(
+                sys::rd_intersect8(
                     self.scene.0.as_ptr(),
-                    shim_rays.as_ptr(),
-                    shim_hits.as_mut_ptr(),
-                    n,
+                    packets.as_ptr(),
+                    packet_hits.as_mut_ptr(),
+                    count,
                     false,
                 )
             };
-            for (h, s) in hits.iter_mut().zip(&shim_hits[..n]) {
-                *h = to_hit(s);
+            for (hits, p) in hits.chunks_mut(8).zip(&packet_hits) {
+                for (l, h) in hits.iter_mut().enumerate() {
+                    *h = (p.geom_id[l] != sys::RD_INVALID_ID).then(|| Hit {
+                        t: p.t[l],
+                        u: p.u[l],
+                        v: p.v[l],
+                        ng: Vec3::new(p.ng_x[l], p.ng_y[l], p.ng_z[l]),
+                        geom_id: p.geom_id[l],
+                        prim_id: p.prim_id[l],
+                    });
+                }
             }
         }
     }
@@ -621,27 +625,80 @@ impl Accel {
             occluded.len(),
             "occluded_batch: one flag per ray"
         );
-        let mut shim_rays = [INACTIVE_RAY; BATCH_CHUNK];
+        let mut packets = [INACTIVE_PACKET; PACKETS_PER_CALL];
+        let mut lanes = [false; BATCH_CHUNK];
         for (rays, occluded) in rays
             .chunks(BATCH_CHUNK)
             .zip(occluded.chunks_mut(BATCH_CHUNK))
         {
-            for (s, r) in shim_rays.iter_mut().zip(rays) {
-                *s = shim_ray(r).unwrap_or(INACTIVE_RAY);
-            }
-            // SAFETY: the scene is committed and live; `shim_rays` holds at least
-            // `occluded.len()` aligned rays; `occluded` is a valid `bool` slice (C `bool` and
-            // Rust `bool` share size and the 0/1 representation) written by the shim only within
-            // its length.
+            let count = pack_rays(rays, &mut packets);
+            // SAFETY: the scene is committed and live; `packets` holds at least `count` aligned
+            // packets and `lanes` 8·count flags (C and Rust `bool` share size and the 0/1
+            // representation), written by the shim only within [0, 8·count).
             unsafe {
-                sys::rd_occluded_batch(
+                sys::rd_occluded8(
                     self.scene.0.as_ptr(),
-                    shim_rays.as_ptr(),
-                    occluded.as_mut_ptr(),
-                    occluded.len(),
+                    packets.as_ptr(),
+                    lanes.as_mut_ptr(),
+                    count,
                     false,
                 )
             };
+            occluded.copy_from_slice(&lanes[..occluded.len()]);
         }
     }
+}
+
+/// Rays per call into the shim's packet functions: enough to amortise the call and the MXCSR
+/// switch, few enough for the packets to stay on the stack (2 × 8 KiB).
+const PACKETS_PER_CALL: usize = 32;
+const BATCH_CHUNK: usize = 8 * PACKETS_PER_CALL;
+
+/// A packet whose lanes are all inactive (`tnear > tfar`), with finite contents.
+const INACTIVE_PACKET: sys::rd_ray8 = sys::rd_ray8 {
+    org_x: [0.0; 8],
+    org_y: [0.0; 8],
+    org_z: [0.0; 8],
+    tnear: [1.0; 8],
+    dir_x: [0.0; 8],
+    dir_y: [0.0; 8],
+    dir_z: [1.0; 8],
+    tfar: [0.0; 8],
+};
+
+const NO_HIT8: sys::rd_hit8 = sys::rd_hit8 {
+    ng_x: [0.0; 8],
+    ng_y: [0.0; 8],
+    ng_z: [0.0; 8],
+    t: [0.0; 8],
+    u: [0.0; 8],
+    v: [0.0; 8],
+    prim_id: [sys::RD_INVALID_ID; 8],
+    geom_id: [sys::RD_INVALID_ID; 8],
+};
+
+/// Transposes `rays` (at most `8·packets.len()`) into packets, untraceable rays and the unused
+/// tail lanes as inactive lanes; returns the number of packets used. Written packet by packet
+/// with fixed lane indices so the compiler unrolls it: on the 32-triangle Cornell box this
+/// conversion is a visible share of a batch's cost.
+fn pack_rays(rays: &[Ray], packets: &mut [sys::rd_ray8]) -> usize {
+    let mut count = 0;
+    for (chunk, p) in rays.chunks(8).zip(packets.iter_mut()) {
+        if chunk.len() < 8 {
+            *p = INACTIVE_PACKET;
+        }
+        for (i, ray) in chunk.iter().enumerate() {
+            let r = shim_ray(ray).unwrap_or(INACTIVE_RAY);
+            p.org_x[i] = r.org[0];
+            p.org_y[i] = r.org[1];
+            p.org_z[i] = r.org[2];
+            p.tnear[i] = r.tnear;
+            p.dir_x[i] = r.dir[0];
+            p.dir_y[i] = r.dir[1];
+            p.dir_z[i] = r.dir[2];
+            p.tfar[i] = r.tfar;
+        }
+        count += 1;
+    }
+    count
 }
