@@ -13,7 +13,7 @@
 use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::film::{Film, ImageMetadata};
-use crate::integrator::{Integrator, IntegratorKind, RayCounts};
+use crate::integrator::{Integrator, IntegratorKind, PassData, RayCounts};
 use crate::sampling::{dimensions as dim, Sampler, SamplerKind};
 use crate::scene::Scene;
 use glam::Vec2;
@@ -257,16 +257,29 @@ fn render_passes(
     first: u64,
     count: u64,
 ) -> RayCounts {
-    film.rows_mut()
+    // Every pass of the batch is prepared first (in parallel: a pass depends on its index only).
+    let passes: Vec<PassData> =
+        (first..first + count).into_par_iter().map(|pass| integrator.prepare_pass(scene, sampler, camera, pass)).collect();
+    let mut prepared = RayCounts::default();
+    for p in &passes {
+        prepared.add(&p.rays());
+    }
+    let width = film.width() as usize;
+    let traced = film
+        .rows_mut()
         .map(|mut row| {
             let mut counts = RayCounts::default();
-            for pass in first..first + count {
+            for (pass, data) in (first..first + count).zip(&passes) {
+                let splat = data.splat().map(|s| &s[row.y as usize * width..][..width]);
                 for x in 0..row.width() {
                     let mut stream = sampler.pixel_sample(x, row.y, pass as u32);
                     stream.seek(dim::FILM);
                     let film_point = Vec2::new(x as f32, row.y as f32) + stream.next_2d();
                     let ray = camera.generate_ray(film_point);
-                    let value = integrator.radiance(scene, ray, &mut stream, &mut counts);
+                    let mut value = integrator.radiance(scene, data, ray, &mut stream, &mut counts);
+                    if let Some(splat) = splat {
+                        value += splat[x as usize];
+                    }
                     // A non-finite or negative sample is a bug somewhere below. It is counted,
                     // and kept, so that it shows in the image and fails the tests; never scrubbed.
                     if !(value.is_finite() && value.min_element() >= 0.0) {
@@ -280,5 +293,7 @@ fn render_passes(
         .reduce(RayCounts::default, |mut a, b| {
             a.add(&b);
             a
-        })
+        });
+    prepared.add(&traced);
+    prepared
 }

@@ -8,8 +8,9 @@ mod path;
 
 pub use path::PathTracer;
 
+use crate::camera::Camera;
 use crate::geometry::Ray;
-use crate::sampling::SampleStream;
+use crate::sampling::{SampleStream, Sampler};
 use crate::scene::Scene;
 use glam::Vec3;
 
@@ -66,6 +67,31 @@ impl RayCounts {
     }
 }
 
+/// What an integrator prepares once per pass and shares among all pixels of that pass (for
+/// instant radiosity: the pass's VPL set). A pass is defined by its index alone, so this depends
+/// only on (scene, sampler, pass index).
+#[derive(Debug, Default)]
+pub enum PassData {
+    /// Nothing is shared (path tracing).
+    #[default]
+    None,
+}
+
+impl PassData {
+    /// Per-pixel radiance this pass adds on top of the per-pixel estimates (light-tracing
+    /// splats), row-major; `None` when the integrator splats nothing.
+    pub fn splat(&self) -> Option<&[Vec3]> {
+        match self {
+            PassData::None => None,
+        }
+    }
+
+    /// Rays spent preparing the pass.
+    pub fn rays(&self) -> RayCounts {
+        RayCounts::default()
+    }
+}
+
 /// A configured integrator.
 #[derive(Clone, Debug)]
 pub enum Integrator {
@@ -95,10 +121,18 @@ impl Integrator {
         }
     }
 
-    /// Radiance estimate along camera ray `ray` for one pixel sample.
+    /// The data of pass `pass`, shared by all its pixels.
+    pub fn prepare_pass(&self, _scene: &Scene, _sampler: &Sampler, _camera: &Camera, _pass: u64) -> PassData {
+        match self {
+            Integrator::Path(_) => PassData::None,
+        }
+    }
+
+    /// Radiance estimate along camera ray `ray` for one pixel sample of the pass `pass`.
     pub fn radiance(
         &self,
         scene: &Scene,
+        _pass: &PassData,
         ray: Ray,
         stream: &mut SampleStream,
         counts: &mut RayCounts,
