@@ -75,6 +75,11 @@ pub trait RenderObserver {
     fn started(&mut self, _plan: &str) {}
     /// Called after every batch of passes.
     fn progress(&mut self, _progress: &Progress) {}
+    /// Called after every batch with the accumulation state so far (checkpoints, convergence
+    /// snapshots). An error stops the render and is returned by [`render`].
+    fn batch_done(&mut self, _film: &Film, _progress: &Progress) -> Result<()> {
+        Ok(())
+    }
     /// Polled between batches: return true to stop early (the passes so far are kept).
     fn cancelled(&self) -> bool {
         false
@@ -208,12 +213,14 @@ pub fn render(
         });
         rays.add(&batch_rays);
         film.finish_passes(count);
-        observer.progress(&Progress {
+        let progress = Progress {
             passes: film.passes(),
             planned,
             elapsed: start.elapsed(),
             time_limit: settings.time_limit,
-        });
+        };
+        observer.progress(&progress);
+        observer.batch_done(&film, &progress)?;
         // Aim for batches of about a quarter second: responsive cancellation, little overhead.
         let took = batch_start.elapsed().as_secs_f64().max(1e-6);
         let per_pass = took / count as f64;
@@ -258,8 +265,10 @@ fn render_passes(
     count: u64,
 ) -> RayCounts {
     // Every pass of the batch is prepared first (in parallel: a pass depends on its index only).
-    let passes: Vec<PassData> =
-        (first..first + count).into_par_iter().map(|pass| integrator.prepare_pass(scene, sampler, camera, pass)).collect();
+    let passes: Vec<PassData> = (first..first + count)
+        .into_par_iter()
+        .map(|pass| integrator.prepare_pass(scene, sampler, camera, pass))
+        .collect();
     let mut prepared = RayCounts::default();
     for p in &passes {
         prepared.add(&p.rays());

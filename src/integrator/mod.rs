@@ -122,7 +122,13 @@ impl Integrator {
     }
 
     /// The data of pass `pass`, shared by all its pixels.
-    pub fn prepare_pass(&self, _scene: &Scene, _sampler: &Sampler, _camera: &Camera, _pass: u64) -> PassData {
+    pub fn prepare_pass(
+        &self,
+        _scene: &Scene,
+        _sampler: &Sampler,
+        _camera: &Camera,
+        _pass: u64,
+    ) -> PassData {
         match self {
             Integrator::Path(_) => PassData::None,
         }
