@@ -104,6 +104,45 @@ impl Camera {
     }
 }
 
+impl Camera {
+    /// Where the point `p` appears on the film, for light tracing: the continuous film point
+    /// and the pinhole's importance toward `p` per unit *area at p* (without the cosine at p),
+    ///
+    ///   W(p) = 1 / (A_pixel · cos³θ · d²),
+    ///
+    /// with A_pixel the pixel's area on the image plane at unit distance, θ the angle between the
+    /// view axis and the direction to p, and d the distance. A light-path vertex of weight α that
+    /// reflects f_s toward the eye then adds α f_s |cos θ_p| W(p) to its pixel's value, which
+    /// is the pixel's mean radiance (box filter) — the same measurement as `generate_ray`. `None`
+    /// when p is behind the camera or outside the film.
+    pub fn project(&self, p: Vec3) -> Option<(Vec2, f32)> {
+        let d = p - self.eye;
+        let z = d.dot(self.forward);
+        let dist2 = d.length_squared();
+        if !(z > 0.0) || !(dist2 > 0.0) || !dist2.is_finite() {
+            return None;
+        }
+        let aspect = self.width as f32 / self.height as f32;
+        let ndc_x = d.dot(self.right) / z / (self.tan_half_y * aspect);
+        let ndc_y = d.dot(self.up) / z / self.tan_half_y;
+        let film = Vec2::new(
+            (ndc_x + 1.0) * 0.5 * self.width as f32,
+            (1.0 - ndc_y) * 0.5 * self.height as f32,
+        );
+        if !(film.x >= 0.0
+            && film.y >= 0.0
+            && film.x < self.width as f32
+            && film.y < self.height as f32)
+        {
+            return None;
+        }
+        let cos = z / dist2.sqrt();
+        let pixel_side = 2.0 * self.tan_half_y / self.height as f32;
+        let importance = 1.0 / (pixel_side * pixel_side * cos * cos * cos * dist2);
+        Some((film, importance))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -130,6 +169,42 @@ mod tests {
         // The vertical half-angle is fov/2.
         let cos = top.dir.dot(Vec3::Z);
         assert!((cos.acos().to_degrees() - 39.3077 / 2.0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn projection_inverts_generate_ray_and_importance_integrates_to_one_pixel() {
+        let cam = Camera::new(&cornell(), 64, 48).unwrap();
+        for film in [
+            Vec2::new(10.25, 7.5),
+            Vec2::new(63.9, 0.1),
+            Vec2::new(32.0, 24.0),
+        ] {
+            let r = cam.generate_ray(film);
+            let (back, _) = cam.project(r.at(700.0)).unwrap();
+            assert!((back - film).length() < 1e-3, "{film} -> {back}");
+        }
+        assert!(
+            cam.project(Vec3::new(278.0, 273.0, -900.0)).is_none(),
+            "behind"
+        );
+        // ∫ W(p) |cos θ_p| dA over the patch a pixel sees on a plane facing the camera is 1:
+        // sum W·cos·dA over a fine grid on a wall at z = 0 inside pixel (40, 30).
+        let (n, mut sum) = (64, 0.0f64);
+        let corner = |u: f32, v: f32| {
+            let r = cam.generate_ray(Vec2::new(40.0 + u, 30.0 + v));
+            r.at(-r.origin.z / r.dir.z)
+        };
+        let (p00, p10, p01) = (corner(0.0, 0.0), corner(1.0, 0.0), corner(0.0, 1.0));
+        let da = ((p10 - p00).length() * (p01 - p00).length()) as f64 / (n * n) as f64;
+        for i in 0..n {
+            for j in 0..n {
+                let p = corner((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
+                let (_, w) = cam.project(p).unwrap();
+                let cos_p = (cam.eye() - p).normalize().dot(-Vec3::Z).abs();
+                sum += (w * cos_p) as f64 * da;
+            }
+        }
+        assert!((sum - 1.0).abs() < 1e-3, "{sum}");
     }
 
     #[test]

@@ -14,5 +14,6 @@ pub mod material;
 pub mod render;
 pub mod sampling;
 pub mod scene;
+pub mod vpl;
 
 pub use error::{Error, Result};

@@ -13,10 +13,10 @@
 use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::film::{Film, ImageMetadata};
-use crate::integrator::{Integrator, IntegratorKind, PassData, RayCounts};
+use crate::integrator::{Integrator, IntegratorKind, IrSettings, PassData, RayCounts};
 use crate::sampling::{dimensions as dim, Sampler, SamplerKind};
 use crate::scene::Scene;
-use glam::Vec2;
+use glam::{DVec3, Vec2, Vec3};
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
 
@@ -51,6 +51,8 @@ pub struct RenderSettings {
     pub threads: Option<usize>,
     /// Optional cap on path vertices.
     pub max_depth: Option<u32>,
+    /// Instant radiosity parameters.
+    pub ir: IrSettings,
 }
 
 /// Samples per pixel when neither the settings nor the scene say.
@@ -164,10 +166,23 @@ pub fn render(
         .build()
         .map_err(|e| Error::Settings(format!("cannot start {threads} threads: {e}")))?;
 
-    let integrator = Integrator::new(settings.integrator, settings.max_depth);
+    let integrator = Integrator::new(settings.integrator, settings.max_depth, &settings.ir, scene)?;
+    let per_pass = integrator.samples_per_pass() as u64;
     // Stratifying kinds (jittered) need the sample count; 0 = unknown (time-limited renders).
     let sampler = Sampler::new(settings.sampler, settings.seed, (width, height))
-        .with_samples_per_pixel(planned.map(|p| p.min(u32::MAX as u64) as u32).unwrap_or(0));
+        .with_samples_per_pixel(
+            planned
+                .map(|p| (p * per_pass).min(u32::MAX as u64) as u32)
+                .unwrap_or(0),
+        );
+    // Splatting integrators hold one film-sized image per pass of a batch: bound that memory.
+    let splat_bytes = width as u64 * height as u64 * 12;
+    let max_batch = if scene.features().specular {
+        (256 << 20) / splat_bytes.max(1)
+    } else {
+        1024
+    }
+    .clamp(1, 1024);
     let plan = integrator.plan(scene);
     observer.started(&plan);
 
@@ -183,15 +198,17 @@ pub fn render(
             break;
         }
         let elapsed = start.elapsed();
-        let count = batch.min(remaining);
+        let count = batch.min(remaining).min(max_batch);
         if let Some(limit) = settings.time_limit {
             // Stop before a batch that would overrun the budget, at the measured time per pass.
-            let per_pass = if done > 0 {
+            let seconds_per_pass = if done > 0 {
                 elapsed.as_secs_f64() / done as f64
             } else {
                 0.0
             };
-            if done > 0 && elapsed.as_secs_f64() + per_pass * count as f64 > limit.as_secs_f64() {
+            if done > 0
+                && elapsed.as_secs_f64() + seconds_per_pass * count as f64 > limit.as_secs_f64()
+            {
                 break;
             }
         }
@@ -200,7 +217,7 @@ pub fn render(
             break;
         }
         let batch_start = Instant::now();
-        let batch_rays = pool.install(|| {
+        let (batch_rays, pass_sums) = pool.install(|| {
             render_passes(
                 scene,
                 &integrator,
@@ -213,6 +230,10 @@ pub fn render(
         });
         rays.add(&batch_rays);
         film.finish_passes(count);
+        let pixels = (width as f64) * (height as f64);
+        for sum in pass_sums {
+            film.record_pass_mean(sum / pixels);
+        }
         let progress = Progress {
             passes: film.passes(),
             planned,
@@ -223,8 +244,7 @@ pub fn render(
         observer.batch_done(&film, &progress)?;
         // Aim for batches of about a quarter second: responsive cancellation, little overhead.
         let took = batch_start.elapsed().as_secs_f64().max(1e-6);
-        let per_pass = took / count as f64;
-        batch = ((0.25 / per_pass) as u64).clamp(1, 1024);
+        batch = ((0.25 * count as f64 / took) as u64).clamp(1, max_batch);
     }
     let seconds = start.elapsed().as_secs_f64();
     let metadata = ImageMetadata {
@@ -254,7 +274,8 @@ pub fn render(
     })
 }
 
-/// Adds passes `first .. first + count` to every pixel; returns the rays traced.
+/// Adds passes `first .. first + count` to every pixel; returns the rays traced and each pass's
+/// sum over all pixels (summed row by row in row order: deterministic).
 fn render_passes(
     scene: &Scene,
     integrator: &Integrator,
@@ -263,7 +284,7 @@ fn render_passes(
     film: &mut Film,
     first: u64,
     count: u64,
-) -> RayCounts {
+) -> (RayCounts, Vec<DVec3>) {
     // Every pass of the batch is prepared first (in parallel: a pass depends on its index only).
     let passes: Vec<PassData> = (first..first + count)
         .into_par_iter()
@@ -274,18 +295,30 @@ fn render_passes(
         prepared.add(&p.rays());
     }
     let width = film.width() as usize;
+    let per_pass = integrator.samples_per_pass();
     let traced = film
         .rows_mut()
         .map(|mut row| {
             let mut counts = RayCounts::default();
-            for (pass, data) in (first..first + count).zip(&passes) {
+            let mut row_sums = vec![DVec3::ZERO; count as usize];
+            for ((pass, data), row_sum) in
+                (first..first + count).zip(&passes).zip(row_sums.iter_mut())
+            {
                 let splat = data.splat().map(|s| &s[row.y as usize * width..][..width]);
                 for x in 0..row.width() {
-                    let mut stream = sampler.pixel_sample(x, row.y, pass as u32);
-                    stream.seek(dim::FILM);
-                    let film_point = Vec2::new(x as f32, row.y as f32) + stream.next_2d();
-                    let ray = camera.generate_ray(film_point);
-                    let mut value = integrator.radiance(scene, data, ray, &mut stream, &mut counts);
+                    // The pixel's pass value: the mean of its camera samples of this pass.
+                    let mut value = Vec3::ZERO;
+                    for sample in 0..per_pass {
+                        let index =
+                            (pass * per_pass as u64 + sample as u64).min(u32::MAX as u64) as u32;
+                        let mut stream = sampler.pixel_sample(x, row.y, index);
+                        stream.seek(dim::FILM);
+                        let film_point = Vec2::new(x as f32, row.y as f32) + stream.next_2d();
+                        let ray = camera.generate_ray(film_point);
+                        value +=
+                            integrator.radiance(scene, data, sample, ray, &mut stream, &mut counts);
+                    }
+                    value /= per_pass as f32;
                     if let Some(splat) = splat {
                         value += splat[x as usize];
                     }
@@ -295,14 +328,18 @@ fn render_passes(
                         counts.invalid_samples += 1;
                     }
                     row.add(x, value);
+                    *row_sum += value.as_dvec3();
                 }
             }
-            counts
+            (counts, row_sums)
         })
-        .reduce(RayCounts::default, |mut a, b| {
-            a.add(&b);
-            a
-        });
-    prepared.add(&traced);
-    prepared
+        .collect::<Vec<_>>();
+    let mut pass_sums = vec![DVec3::ZERO; count as usize];
+    for (counts, row_sums) in traced {
+        prepared.add(&counts);
+        for (total, row) in pass_sums.iter_mut().zip(row_sums) {
+            *total += row;
+        }
+    }
+    (prepared, pass_sums)
 }

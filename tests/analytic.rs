@@ -3,6 +3,7 @@
 use crate::util::{assert_within, measure};
 use glam::{DVec3, Vec3};
 use radiant::camera::CameraDesc;
+use radiant::integrator::IntegratorKind;
 use radiant::material::MaterialParams;
 use radiant::render::RenderSettings;
 use radiant::scene::{Scene, SceneDescription, TriangleMesh};
@@ -80,7 +81,16 @@ fn description(
 /// in every direction (L = L_e + ρ L). Paths are long at ρ = 0.8, so roulette and MIS over
 /// hundreds of emitters are both exercised.
 #[test]
-fn white_furnace_sphere_has_radiance_le_over_one_minus_rho() {
+fn white_furnace_sphere_has_radiance_le_over_one_minus_rho_path() {
+    white_furnace_sphere_has_radiance_le_over_one_minus_rho(IntegratorKind::Path);
+}
+
+#[test]
+fn white_furnace_sphere_has_radiance_le_over_one_minus_rho_ir() {
+    white_furnace_sphere_has_radiance_le_over_one_minus_rho(IntegratorKind::Ir);
+}
+
+fn white_furnace_sphere_has_radiance_le_over_one_minus_rho(kind: IntegratorKind) {
     for rho in [0.5f32, 0.8] {
         let (positions, triangles) = inward_sphere(1.0, 24, 48);
         let n = triangles.len();
@@ -111,6 +121,7 @@ fn white_furnace_sphere_has_radiance_le_over_one_minus_rho() {
             &RenderSettings {
                 spp: Some(64),
                 seed: 11,
+                integrator: kind,
                 ..Default::default()
             },
         );
@@ -121,7 +132,7 @@ fn white_furnace_sphere_has_radiance_le_over_one_minus_rho() {
             m.mean, m.std_error, expected
         );
         assert_within(
-            &format!("furnace rho = {rho}"),
+            &format!("{kind:?}: furnace rho = {rho}"),
             m.mean,
             expected,
             m.std_error,
@@ -143,7 +154,16 @@ fn irradiance_below_square_centre(le: f64, a: f64, h: f64) -> f64 {
 /// radiance is ρ/π·E, with E in closed form. The camera looks straight down at the point below the
 /// emitter's centre with a narrow field of view, so E is constant over the image to 1e-5.
 #[test]
-fn floor_under_square_emitter_matches_closed_form_irradiance() {
+fn floor_under_square_emitter_matches_closed_form_irradiance_path() {
+    floor_under_square_emitter_matches_closed_form_irradiance(IntegratorKind::Path);
+}
+
+#[test]
+fn floor_under_square_emitter_matches_closed_form_irradiance_ir() {
+    floor_under_square_emitter_matches_closed_form_irradiance(IntegratorKind::Ir);
+}
+
+fn floor_under_square_emitter_matches_closed_form_irradiance(kind: IntegratorKind) {
     let (a, h, le, rho) = (1.0f32, 0.5f32, 3.0f32, 0.6f32);
     let positions = vec![
         // floor, 20 × 20, facing up
@@ -189,6 +209,7 @@ fn floor_under_square_emitter_matches_closed_form_irradiance() {
         &RenderSettings {
             spp: Some(64),
             seed: 5,
+            integrator: kind,
             ..Default::default()
         },
     );
@@ -199,7 +220,7 @@ fn floor_under_square_emitter_matches_closed_form_irradiance() {
         m.mean, m.std_error
     );
     assert_within(
-        "floor radiance",
+        &format!("{kind:?}: floor radiance"),
         m.mean,
         DVec3::splat(expected),
         m.std_error,
@@ -212,7 +233,16 @@ fn floor_under_square_emitter_matches_closed_form_irradiance() {
 /// sees L_e/(1 − ρ). This exercises specular chains (refraction in and out, total internal
 /// reflection, mirror bounces) and the radiance scaling by η² inside the glass.
 #[test]
-fn furnace_with_glass_and_mirror_balls_stays_uniform() {
+fn furnace_with_glass_and_mirror_balls_stays_uniform_path() {
+    furnace_with_glass_and_mirror_balls_stays_uniform(IntegratorKind::Path);
+}
+
+#[test]
+fn furnace_with_glass_and_mirror_balls_stays_uniform_ir() {
+    furnace_with_glass_and_mirror_balls_stays_uniform(IntegratorKind::Ir);
+}
+
+fn furnace_with_glass_and_mirror_balls_stays_uniform(kind: IntegratorKind) {
     let rho = 0.5f32;
     let (mut positions, mut triangles) = inward_sphere(1.0, 24, 48);
     let wall = triangles.len();
@@ -272,6 +302,7 @@ fn furnace_with_glass_and_mirror_balls_stays_uniform() {
         &RenderSettings {
             spp: Some(64),
             seed: 2,
+            integrator: kind,
             ..Default::default()
         },
     );
@@ -282,7 +313,7 @@ fn furnace_with_glass_and_mirror_balls_stays_uniform() {
         m.mean, m.std_error, expected
     );
     assert_within(
-        "furnace with glass and mirror",
+        &format!("{kind:?}: furnace with glass and mirror"),
         m.mean,
         expected,
         m.std_error,

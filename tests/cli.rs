@@ -32,7 +32,7 @@ fn render_writes_exr_and_png_and_a_summary() {
     assert!(info.status.success(), "{info_text}");
     for needle in [
         "48 x   32",
-        "radiant.integrator: \"path\"",
+        "radiant.integrator: \"ir\"",
         "radiant.samples: \"4\"",
         "radiant.scene: \"cornell-box\"",
     ] {
@@ -163,7 +163,7 @@ fn bad_arguments_give_clear_errors() {
         ),
         (
             vec!["render".into(), "--integrator".into(), "magic".into()],
-            "expected one of: path",
+            "expected one of: ir, ir-clamped, ir-unbounded, path",
         ),
         (
             vec!["render".into(), "--sampler".into(), "magic".into()],

@@ -2,6 +2,7 @@
 
 use crate::util::{assert_within, cornell, measure};
 use glam::{DVec3, Vec3};
+use radiant::integrator::IntegratorKind;
 use radiant::render::RenderSettings;
 use radiant::scene::Scene;
 
@@ -16,6 +17,7 @@ fn cornell_box_mean_agrees_with_independent_renderer() {
         spp: Some(256),
         seed: 7,
         resolution: Some((256, 256)),
+        integrator: IntegratorKind::Path,
         ..Default::default()
     };
     let m = measure(&scene, &settings);

@@ -18,8 +18,8 @@ pub struct RenderArgs {
     /// Output EXR; the PNG preview is written beside it [default: <scene name>.exr].
     #[arg(short, long)]
     pub output: Option<PathBuf>,
-    /// Samples (passes) per pixel [default: the scene's, else 64].
-    #[arg(long, conflicts_with = "time")]
+    /// Passes to render (path tracing: samples per pixel) [default: the scene's, else 64].
+    #[arg(long, visible_alias = "passes", conflicts_with = "time")]
     pub spp: Option<u32>,
     /// Render for this many seconds of wall-clock time instead of a fixed sample count.
     #[arg(long, value_name = "SECONDS")]
@@ -33,9 +33,19 @@ pub struct RenderArgs {
     /// Seed of the sampler's scrambling.
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Estimator: path.
+    /// Estimator: ir (bounded + compensated, the default), ir-clamped, ir-unbounded, path.
     #[arg(long)]
     pub integrator: Option<String>,
+    /// Instant radiosity: the bound b on the geometric term, in 1/length² of the scene's units
+    /// ("inf" for none) [default: (10 / bounding-box diagonal)²].
+    #[arg(long, value_name = "B")]
+    pub bound: Option<f32>,
+    /// Instant radiosity: light paths per pass.
+    #[arg(long, value_name = "N")]
+    pub vpl_paths: Option<u32>,
+    /// Instant radiosity: camera samples per pixel per pass, each with its own interleaved VPL subset.
+    #[arg(long, value_name = "S")]
+    pub samples_per_pass: Option<u32>,
     /// Point set: see `--help` of the sampling layer (random, …).
     #[arg(long)]
     pub sampler: Option<String>,
@@ -196,6 +206,11 @@ pub fn settings_from(args: &RenderArgs, scene: &Scene) -> Result<RenderSettings>
         resolution: args.resolution,
         threads: args.threads,
         max_depth: args.max_depth.or(defaults.max_depth),
+        ir: radiant::integrator::IrSettings {
+            bound: args.bound,
+            vpl_paths: args.vpl_paths,
+            samples_per_pass: args.samples_per_pass,
+        },
     })
 }
 

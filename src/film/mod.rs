@@ -30,6 +30,11 @@ pub struct Film {
     sum: Vec<DVec3>,
     sum_sq: Vec<DVec3>,
     passes: u64,
+    /// Σ_k m_k and Σ_k m_k² of the pass images' means m_k: the error bar of the image mean,
+    /// which per-pixel variances cannot give when a pass's pixels are correlated (a VPL set
+    /// lights every pixel of its pass).
+    image_mean_sum: DVec3,
+    image_mean_sum_sq: DVec3,
 }
 
 /// The accumulators of one film row, handed to one rendering task.
@@ -65,6 +70,8 @@ impl Film {
             sum: vec![DVec3::ZERO; n],
             sum_sq: vec![DVec3::ZERO; n],
             passes: 0,
+            image_mean_sum: DVec3::ZERO,
+            image_mean_sum_sq: DVec3::ZERO,
         }
     }
 
@@ -104,6 +111,13 @@ impl Film {
         self.passes += count;
     }
 
+    /// Records the image mean (over all pixels) of one finished pass, for
+    /// [`Film::variance_of_image_mean`]. The render loop calls it once per pass, in pass order.
+    pub fn record_pass_mean(&mut self, mean: DVec3) {
+        self.image_mean_sum += mean;
+        self.image_mean_sum_sq += mean * mean;
+    }
+
     /// Adds another film's sums (disjoint pass ranges of the same render).
     ///
     /// # Errors
@@ -122,6 +136,8 @@ impl Film {
             *a += *b;
         }
         self.passes += other.passes;
+        self.image_mean_sum += other.image_mean_sum;
+        self.image_mean_sum_sq += other.image_mean_sum_sq;
         Ok(())
     }
 
@@ -143,15 +159,17 @@ impl Film {
         })
     }
 
-    /// Variance of the image mean, per channel: the pass images I_k are independent estimates, so
-    /// the variance of their pixel average is estimated from the spread of per-pass averages. This
-    /// is computed from per-pixel sums alone as (1/N²) Σ_pixels Var[Ī_pixel] — valid because
-    /// distinct pixels of one pass are independent for the samplers that decorrelate pixels, and
-    /// conservative otherwise.
+    /// Variance of the image mean, per channel, from the spread of the pass images' means:
+    /// (Σ m_k²/K − m̄²)/(K − 1). Passes are independent estimates for the pseudo-random sampler
+    /// (conservative for quasi-Monte Carlo ones, whose passes are negatively correlated); zero with
+    /// fewer than two recorded passes.
     pub fn variance_of_image_mean(&self) -> DVec3 {
-        let n = self.sum.len().max(1) as f64;
-        let var = self.variance_of_mean();
-        var.pixels().iter().map(|v| v.as_dvec3()).sum::<DVec3>() / (n * n)
+        if self.passes < 2 {
+            return DVec3::ZERO;
+        }
+        let k = self.passes as f64;
+        let m = self.image_mean_sum / k;
+        ((self.image_mean_sum_sq / k - m * m).max(DVec3::ZERO)) / (k - 1.0)
     }
 }
 
@@ -170,6 +188,9 @@ mod tests {
             }
         });
         film.finish_passes(passes.end - passes.start);
+        for _ in passes {
+            film.record_pass_mean(DVec3::ZERO);
+        }
     }
 
     #[test]

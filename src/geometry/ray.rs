@@ -63,6 +63,13 @@ impl Ray {
             Some(n) => offset_ray_origin(target, n, p - target),
             None => target,
         };
+        Ray::segment(origin, end)
+    }
+
+    /// Shadow segment between two points that are already offset off their surfaces (see
+    /// [`Ray::shadow`]); for gathering many VPLs at one point, both offsets are computed once.
+    #[inline]
+    pub fn segment(origin: Vec3, end: Vec3) -> Self {
         Ray {
             origin,
             dir: end - origin,

@@ -4,31 +4,50 @@
 //! the estimate of one pixel sample of one pass. Pass-level preparation (for instant radiosity: the
 //! VPL set of the pass) is shared by all pixels of that pass.
 
+pub mod instant_radiosity;
 mod path;
 
-pub use path::PathTracer;
+pub use instant_radiosity::{Bounding, InstantRadiosity};
+pub use path::{power_heuristic, PathTracer};
 
 use crate::camera::Camera;
+use crate::error::Result;
 use crate::geometry::Ray;
 use crate::sampling::{SampleStream, Sampler};
 use crate::scene::Scene;
+use crate::vpl::VplPass;
 use glam::Vec3;
 
 /// Which estimator renders the image.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum IntegratorKind {
-    /// Unbiased path tracing with next-event estimation and MIS: the reference.
+    /// Instant radiosity, G bounded by b and the clamped-away part added back by residual rays:
+    /// unbiased, and the default.
     #[default]
+    Ir,
+    /// Instant radiosity, G bounded only: the talk's "biased result of only bounding".
+    IrClamped,
+    /// Instant radiosity with the raw geometric term.
+    IrUnbounded,
+    /// Unbiased path tracing with next-event estimation and MIS: the reference.
     Path,
 }
 
 impl IntegratorKind {
     /// Every kind.
-    pub const ALL: &'static [IntegratorKind] = &[IntegratorKind::Path];
+    pub const ALL: &'static [IntegratorKind] = &[
+        IntegratorKind::Ir,
+        IntegratorKind::IrClamped,
+        IntegratorKind::IrUnbounded,
+        IntegratorKind::Path,
+    ];
 
     /// Name on the command line, in scene files and in image headers.
     pub fn name(self) -> &'static str {
         match self {
+            IntegratorKind::Ir => "ir",
+            IntegratorKind::IrClamped => "ir-clamped",
+            IntegratorKind::IrUnbounded => "ir-unbounded",
             IntegratorKind::Path => "path",
         }
     }
@@ -46,6 +65,8 @@ pub struct RayCounts {
     pub closest: u64,
     /// Shadow rays (occlusion queries).
     pub shadow: u64,
+    /// Residual (compensation) rays, counted in `closest` too.
+    pub residual: u64,
     /// Paths cut by the safety cap on path length (should stay 0; reported, never hidden).
     pub capped_paths: u64,
     /// Samples that were NaN, infinite or negative (kept in the film, so they show; must stay 0).
@@ -57,6 +78,7 @@ impl RayCounts {
     pub fn add(&mut self, o: &RayCounts) {
         self.closest += o.closest;
         self.shadow += o.shadow;
+        self.residual += o.residual;
         self.capped_paths += o.capped_paths;
         self.invalid_samples += o.invalid_samples;
     }
@@ -75,6 +97,8 @@ pub enum PassData {
     /// Nothing is shared (path tracing).
     #[default]
     None,
+    /// The pass's VPL set and caustic splats (instant radiosity).
+    Vpl(VplPass),
 }
 
 impl PassData {
@@ -83,13 +107,28 @@ impl PassData {
     pub fn splat(&self) -> Option<&[Vec3]> {
         match self {
             PassData::None => None,
+            PassData::Vpl(v) => v.splat.as_deref(),
         }
     }
 
     /// Rays spent preparing the pass.
     pub fn rays(&self) -> RayCounts {
-        RayCounts::default()
+        match self {
+            PassData::None => RayCounts::default(),
+            PassData::Vpl(v) => v.rays,
+        }
     }
+}
+
+/// Parameters of the instant radiosity family (ignored by the path tracer).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct IrSettings {
+    /// The bound b (None: automatic, scale-invariant).
+    pub bound: Option<f32>,
+    /// Light paths per pass.
+    pub vpl_paths: Option<u32>,
+    /// Camera samples per pixel per pass (= interleaved VPL subsets).
+    pub samples_per_pass: Option<u32>,
 }
 
 /// A configured integrator.
@@ -97,20 +136,46 @@ impl PassData {
 pub enum Integrator {
     /// See [`PathTracer`].
     Path(PathTracer),
+    /// See [`InstantRadiosity`].
+    Ir(IntegratorKind, InstantRadiosity),
 }
 
 impl Integrator {
-    /// The integrator of `kind` with its default parameters and an optional cap on path depth.
-    pub fn new(kind: IntegratorKind, max_depth: Option<u32>) -> Self {
-        match kind {
-            IntegratorKind::Path => Integrator::Path(PathTracer::new(max_depth)),
-        }
+    /// The integrator of `kind` for `scene`.
+    ///
+    /// # Errors
+    /// Invalid instant-radiosity parameters.
+    pub fn new(
+        kind: IntegratorKind,
+        max_depth: Option<u32>,
+        ir: &IrSettings,
+        scene: &Scene,
+    ) -> Result<Self> {
+        let bounding = match kind {
+            IntegratorKind::Path => return Ok(Integrator::Path(PathTracer::new(max_depth))),
+            IntegratorKind::Ir => Bounding::Compensated,
+            IntegratorKind::IrClamped => Bounding::Clamped,
+            IntegratorKind::IrUnbounded => Bounding::Unbounded,
+        };
+        Ok(Integrator::Ir(
+            kind,
+            InstantRadiosity::new(bounding, ir.bound, ir.vpl_paths, ir.samples_per_pass, scene)?,
+        ))
     }
 
     /// Its kind.
     pub fn kind(&self) -> IntegratorKind {
         match self {
             Integrator::Path(_) => IntegratorKind::Path,
+            Integrator::Ir(kind, _) => *kind,
+        }
+    }
+
+    /// Camera samples each pixel takes per pass.
+    pub fn samples_per_pass(&self) -> u32 {
+        match self {
+            Integrator::Path(_) => 1,
+            Integrator::Ir(_, ir) => ir.samples_per_pass(),
         }
     }
 
@@ -118,33 +183,41 @@ impl Integrator {
     pub fn plan(&self, scene: &Scene) -> String {
         match self {
             Integrator::Path(p) => p.plan(scene),
+            Integrator::Ir(_, ir) => ir.plan(scene),
         }
     }
 
     /// The data of pass `pass`, shared by all its pixels.
     pub fn prepare_pass(
         &self,
-        _scene: &Scene,
-        _sampler: &Sampler,
-        _camera: &Camera,
-        _pass: u64,
+        scene: &Scene,
+        sampler: &Sampler,
+        camera: &Camera,
+        pass: u64,
     ) -> PassData {
         match self {
             Integrator::Path(_) => PassData::None,
+            Integrator::Ir(_, ir) => PassData::Vpl(ir.prepare_pass(scene, sampler, camera, pass)),
         }
     }
 
-    /// Radiance estimate along camera ray `ray` for one pixel sample of the pass `pass`.
+    /// Radiance estimate along camera ray `ray` for camera sample `sample` (of
+    /// [`Self::samples_per_pass`]) of the pass whose data is `pass`.
     pub fn radiance(
         &self,
         scene: &Scene,
-        _pass: &PassData,
+        pass: &PassData,
+        sample: u32,
         ray: Ray,
         stream: &mut SampleStream,
         counts: &mut RayCounts,
     ) -> Vec3 {
-        match self {
-            Integrator::Path(p) => p.radiance(scene, ray, stream, counts),
+        match (self, pass) {
+            (Integrator::Path(p), _) => p.radiance(scene, ray, stream, counts),
+            (Integrator::Ir(_, ir), PassData::Vpl(v)) => {
+                ir.radiance(scene, v, sample as usize, ray, stream, counts)
+            }
+            (Integrator::Ir(..), PassData::None) => Vec3::ZERO,
         }
     }
 }

@@ -153,6 +153,17 @@ impl Light {
         }
     }
 
+    /// What leaves `p` toward direction `w` (unit): radiance L_e for an area light (zero behind
+    /// it), radiant intensity I(w) for point and spot lights. This is the "emission BSDF" of a
+    /// VPL that sits on the light.
+    pub fn emitted_toward(&self, p: Vec3, w: Vec3) -> Vec3 {
+        match self {
+            Light::Area(l) => l.radiance(p, w),
+            Light::Point(l) => l.intensity,
+            Light::Spot(l) => l.intensity_toward(w),
+        }
+    }
+
     /// True for lights that are a delta in position (point, spot).
     pub fn is_delta(&self) -> bool {
         !matches!(self, Light::Area(_))

@@ -28,6 +28,37 @@
 //!
 //! Put the dimensions that matter most first: low dimensions are the best stratified by every kind.
 
+/// Light paths (VPL generation) have their own stream, numbered from 0:
+///
+/// | dimensions                           | light path p                                   |
+/// |--------------------------------------|------------------------------------------------|
+/// | `LIGHT_PATH_CHOICE` = 0              | which emitter (by power)                       |
+/// | `LIGHT_PATH_POSITION` = 1, 2         | point on the emitter                           |
+/// | `LIGHT_PATH_DIRECTION` = 3, 4        | emission direction                             |
+/// | `light_bounce(k) + LIGHT_LOBE`       | lobe choice at light-path surface vertex k     |
+/// | `light_bounce(k) + LIGHT_DIRECTION`  | scattered direction (2)                        |
+/// | `light_bounce(k) + LIGHT_ROULETTE`   | Russian roulette after vertex k                |
+pub const LIGHT_PATH_CHOICE: u32 = 0;
+/// First of the two dimensions of the point on the emitter.
+pub const LIGHT_PATH_POSITION: u32 = 1;
+/// First of the two dimensions of the emission direction.
+pub const LIGHT_PATH_DIRECTION: u32 = 3;
+/// First dimension of the light-path bounce blocks.
+pub const LIGHT_BOUNCE_BASE: u32 = 5;
+/// Dimensions per light-path bounce.
+pub const LIGHT_PER_BOUNCE: u32 = 4;
+/// Offset of the lobe choice in a light-path bounce block.
+pub const LIGHT_LOBE: u32 = 0;
+/// Offset of the 2-D direction in a light-path bounce block.
+pub const LIGHT_DIRECTION: u32 = 1;
+/// Offset of the Russian roulette decision in a light-path bounce block.
+pub const LIGHT_ROULETTE: u32 = 3;
+
+/// First dimension of light-path bounce `k` (k = 0: the first surface hit).
+pub const fn light_bounce(k: u32) -> u32 {
+    LIGHT_BOUNCE_BASE + k * LIGHT_PER_BOUNCE
+}
+
 /// First of the two film dimensions.
 pub const FILM: u32 = 0;
 /// First dimension of the per-bounce blocks.

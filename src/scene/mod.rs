@@ -291,6 +291,19 @@ impl Scene {
         &self.mesh
     }
 
+    /// Length of the diagonal of the geometry's bounding box (0 for no geometry).
+    pub fn bounds_diagonal(&self) -> f32 {
+        let (lo, hi) = self.mesh.positions.iter().fold(
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        );
+        if lo.x <= hi.x {
+            (hi.as_dvec3() - lo.as_dvec3()).length() as f32
+        } else {
+            0.0
+        }
+    }
+
     /// What the scene uses.
     pub fn features(&self) -> Features {
         self.features

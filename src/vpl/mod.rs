@@ -1,0 +1,133 @@
+//! Virtual point lights: the vertices of quasi-random light paths, and the film splats of the
+//! light that reaches the camera through specular chains.
+//!
+//! A light path starts on an emitter chosen by power, y₀ ~ p_A, with a cosine-distributed direction
+//! ω₀ ~ p_ω (both from the sampler's light-path stream), and carries the weight
+//!
+//!   α₁ = L_e(y₀, ω₀) |cos θ₀| / (p_light · p_A(y₀) · p_ω(ω₀)),
+//!   α_{k+1} = α_k · f_s(y_k, ω_in, ω_k) |cos θ_k| / (p_ω(ω_k) · q_k),
+//!
+//! q_k being the Russian-roulette survival probability, min(1, max component of f|cos|/p): the
+//! quasi-random walk continues in proportion to the surface's reflectivity, so the VPLs carry
+//! comparable flux. Every pass `k` uses light paths `[k·N, (k+1)·N)` of one low-discrepancy
+//! sequence: more passes are more points of the same sequence, which is where consistency comes
+//! from. With N paths, the VPL weights are divided by N — the number of *paths*, not of VPLs.
+//!
+//! VPLs are stored (a) on the emitter, weight 1/(N p_light p_A), whose "BSDF" toward a receiver
+//! is the emitted radiance L_e (one-sided) or, for point and spot lights, the intensity I(ω) —
+//! the point lights that approximate the area light, as in the accumulation buffer; and (b) at
+//! every non-specular surface vertex, with the incoming direction ω_in needed to evaluate its
+//! BSDF toward a receiver (glossy VPLs). Specular vertices store nothing: a VPL on a mirror would
+//! need a delta connection. A VPL only lights the side of its surface that the light arrived on.
+//!
+//! Caustics. Light that arrives at a diffuse point through mirrors or glass (L S⁺ D) is stored in
+//! the VPLs that follow the chain, but a camera vertex seeing such a point receives that light from
+//! the specular direction, which no shadow ray to a VPL can follow. So every light-path vertex
+//! whose previous vertex was specular is also connected to the camera and splatted onto the film
+//! (light tracing, with the pinhole's importance, [`crate::camera::Camera::project`]). Those L S⁺
+//! D E paths are in no VPL sum, so nothing is counted twice. Not covered, and written down: light
+//! through a specular chain seen through a second specular chain (L S⁺ D S⁺ E), and caustic light
+//! at the hit points of the compensation rays.
+
+mod generate;
+
+pub use generate::generate_pass;
+
+use crate::geometry::{offset_ray_origin, Frame};
+use crate::integrator::RayCounts;
+use glam::Vec3;
+
+impl Vpl {
+    /// A VPL at `p` (geometric normal `ng`, shading normal `ns`) that lights the side of its
+    /// surface `side` points to; for point and spot lights pass zero normals.
+    pub fn new(p: Vec3, ng: Vec3, ns: Vec3, side: Vec3, flux: Vec3, kind: VplKind) -> Self {
+        let target = if ng == Vec3::ZERO {
+            p
+        } else {
+            offset_ray_origin(p, ng, side)
+        };
+        let frame = if ns == Vec3::ZERO {
+            Frame::from_normal(Vec3::Z)
+        } else {
+            Frame::from_normal(ns)
+        };
+        Vpl {
+            p,
+            target,
+            ng,
+            frame,
+            flux,
+            kind,
+        }
+    }
+}
+
+/// What a VPL radiates toward a receiver.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum VplKind {
+    /// On light `light`: emits `Light::emitted_toward` (radiance, or intensity for delta lights).
+    Emitter {
+        /// Index into the scene's light set.
+        light: u32,
+        /// True for point and spot lights: no cosine at the VPL, and G is never bounded
+        /// (a point light cannot be hit by a compensation ray, so its clamped-away energy could not
+        /// be added back).
+        delta: bool,
+    },
+    /// On a surface: reflects with the surface's BSDF the light that arrived from `wi`.
+    Surface {
+        /// Material index.
+        material: u32,
+        /// Unit direction toward the previous path vertex (world space).
+        wi: Vec3,
+    },
+}
+
+/// One virtual point light.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Vpl {
+    /// Position.
+    pub p: Vec3,
+    /// End point of shadow rays toward it: `p` offset off its surface to the side it lights, so
+    /// the gather loop computes no offsets per receiver–VPL pair.
+    pub target: Vec3,
+    /// Unit geometric normal (zero for point and spot lights).
+    pub ng: Vec3,
+    /// Shading frame (normal = local z; unused for point and spot lights).
+    pub frame: Frame,
+    /// Path weight α / N.
+    pub flux: Vec3,
+    /// What it radiates.
+    pub kind: VplKind,
+}
+
+/// The VPLs of one pass, grouped into interleaved subsets, plus the pass's caustic splats.
+#[derive(Debug, Default)]
+pub struct VplPass {
+    /// VPLs, grouped by subset: subset `s` holds the VPLs of light paths `j` with `j mod S = s`.
+    pub vpls: Vec<Vpl>,
+    /// `subset_start[s]..subset_start[s + 1]` indexes subset `s` in `vpls`.
+    pub subset_start: Vec<usize>,
+    /// Light paths traced (N).
+    pub paths: u32,
+    /// Radiance splatted onto the film by caustic connections (row-major), if the scene has
+    /// specular materials.
+    pub splat: Option<Vec<Vec3>>,
+    /// Rays traced while building the pass.
+    pub rays: RayCounts,
+}
+
+impl VplPass {
+    /// The VPLs of subset `s` of `S = subset_start.len() − 1`.
+    pub fn subset(&self, s: usize) -> &[Vpl] {
+        match (self.subset_start.get(s), self.subset_start.get(s + 1)) {
+            (Some(&a), Some(&b)) => &self.vpls[a..b],
+            _ => &[],
+        }
+    }
+
+    /// Number of subsets.
+    pub fn subsets(&self) -> usize {
+        self.subset_start.len().saturating_sub(1)
+    }
+}
