@@ -6,9 +6,7 @@ use radiant::integrator::IntegratorKind;
 use radiant::render::RenderSettings;
 use radiant::scene::Scene;
 
-/// Per-channel image mean of an independent renderer's converged image (32768 spp, 256×256, full
-/// global illumination) of this exact specification, given to four decimals.
-const INDEPENDENT_MEAN: [f64; 3] = [0.2144, 0.1498, 0.0619];
+use crate::util::INDEPENDENT_MEAN;
 
 #[test]
 fn cornell_box_mean_agrees_with_independent_renderer() {

@@ -8,3 +8,5 @@ mod analytic;
 mod cli;
 /// The Cornell box: agreement with an independent renderer, scale invariance.
 mod cornell;
+/// Instant radiosity: agreement, convergence, bounding and compensation.
+mod instant_radiosity;

@@ -97,3 +97,82 @@ pub fn assert_within(
         );
     }
 }
+
+/// Per-channel image mean of an independent renderer's converged image (32768 spp, 256×256, full
+/// global illumination) of the embedded Cornell box, given to four decimals. The image mean is
+/// the film-plane average of radiance, so it holds at any resolution.
+pub const INDEPENDENT_MEAN: [f64; 3] = [0.2144, 0.1498, 0.0619];
+
+/// Pixels whose centre sees a point within `distance` of another surface: the corners and
+/// creases where G → ∞. Found geometrically: from the first hit, 16 rays fan out just above the
+/// surface's tangent plane; a hit closer than `distance` marks the pixel.
+pub fn crease_mask(scene: &Scene, width: u32, height: u32, distance: f32) -> Vec<bool> {
+    use radiant::geometry::{Frame, Ray};
+    let camera = radiant::camera::Camera::new(scene.camera(), width, height).unwrap();
+    let mut mask = Vec::with_capacity((width * height) as usize);
+    for y in 0..height {
+        for x in 0..width {
+            let ray = camera.generate_ray(glam::Vec2::new(x as f32 + 0.5, y as f32 + 0.5));
+            let Some(hit) = scene.intersect(&ray) else {
+                mask.push(false);
+                continue;
+            };
+            let n = if hit.ng.dot(-ray.dir) > 0.0 {
+                hit.ng
+            } else {
+                -hit.ng
+            };
+            let frame = Frame::from_normal(n);
+            let near = (0..16).any(|k| {
+                let phi = std::f32::consts::TAU * k as f32 / 16.0;
+                let dir = frame.to_world(Vec3::new(phi.cos(), phi.sin(), 0.2).normalize());
+                scene.occluded(&Ray::spawn_bounded(hit.p, hit.ng, dir, distance))
+            });
+            mask.push(near);
+        }
+    }
+    mask
+}
+
+/// Mean of `image` over the pixels where `mask` is set.
+pub fn masked_mean(image: &Image, mask: &[bool]) -> glam::DVec3 {
+    let (sum, n) = image
+        .pixels()
+        .iter()
+        .zip(mask)
+        .filter(|(_, m)| **m)
+        .fold((glam::DVec3::ZERO, 0usize), |(s, n), (p, _)| {
+            (s + p.as_dvec3(), n + 1)
+        });
+    sum / n.max(1) as f64
+}
+
+/// The path-traced reference of the Cornell box at 64×64 (1024 spp, sobol), rendered once per
+/// test run and shared by the tests that compare against it.
+pub fn cornell_reference_64() -> &'static Measured {
+    static REFERENCE: std::sync::OnceLock<Measured> = std::sync::OnceLock::new();
+    REFERENCE.get_or_init(|| {
+        let scene = Scene::embedded("cornell-box").unwrap();
+        let settings = RenderSettings {
+            integrator: radiant::integrator::IntegratorKind::Path,
+            sampler: radiant::sampling::SamplerKind::Sobol,
+            spp: Some(1024),
+            seed: 1,
+            resolution: Some((64, 64)),
+            ..Default::default()
+        };
+        measure(&scene, &settings)
+    })
+}
+
+/// Mean and standard error of a sample of independent estimates.
+pub fn mean_and_std_error(values: &[glam::DVec3]) -> (glam::DVec3, glam::DVec3) {
+    let n = values.len() as f64;
+    let mean = values.iter().copied().sum::<glam::DVec3>() / n;
+    let var = values
+        .iter()
+        .map(|v| (*v - mean) * (*v - mean))
+        .sum::<glam::DVec3>()
+        / (n - 1.0);
+    (mean, (var / n).map(f64::sqrt))
+}

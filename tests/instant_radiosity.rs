@@ -1,0 +1,197 @@
+//! Instant radiosity against the path tracer and the independent renderer; what bounding costs
+//! and what the residual rays give back.
+
+use crate::util::{
+    assert_within, cornell, cornell_reference_64, crease_mask, masked_mean, mean_and_std_error,
+    measure, INDEPENDENT_MEAN,
+};
+use glam::{DVec3, Vec3};
+use radiant::integrator::IntegratorKind;
+use radiant::render::RenderSettings;
+use radiant::sampling::SamplerKind;
+use radiant::scene::Scene;
+
+fn settings(
+    integrator: IntegratorKind,
+    sampler: SamplerKind,
+    passes: u32,
+    seed: u64,
+    size: u32,
+) -> RenderSettings {
+    RenderSettings {
+        integrator,
+        sampler,
+        spp: Some(passes),
+        seed,
+        resolution: Some((size, size)),
+        ..Default::default()
+    }
+}
+
+/// `ir` is unbiased: its image mean agrees with the independent renderer's within its own
+/// standard error (from the spread of independent passes, pseudo-random sampler), and so does
+/// `ir-unbounded`'s.
+#[test]
+fn ir_image_mean_agrees_with_independent_renderer() {
+    let scene = Scene::embedded("cornell-box").unwrap();
+    for kind in [IntegratorKind::Ir, IntegratorKind::IrUnbounded] {
+        let m = measure(&scene, &settings(kind, SamplerKind::Random, 48, 5, 48));
+        assert_eq!(m.invalid, 0);
+        eprintln!("{kind:?}: mean {:?} ± {:?}", m.mean, m.std_error);
+        assert_within(
+            &format!("{kind:?} Cornell mean"),
+            m.mean,
+            DVec3::from_array(INDEPENDENT_MEAN),
+            m.std_error,
+            4.0,
+        );
+    }
+}
+
+/// Consistency, measured: the RMSE against the path-traced reference falls as passes (VPL sets
+/// from the next indices of one Sobol' sequence) accumulate.
+#[test]
+fn ir_converges_to_the_path_tracer_as_passes_grow() {
+    let reference = cornell_reference_64();
+    let scene = Scene::embedded("cornell-box").unwrap();
+    let mut points = Vec::new();
+    for passes in [2u32, 8, 32] {
+        let m = measure(
+            &scene,
+            &settings(IntegratorKind::Ir, SamplerKind::Sobol, passes, 1, 64),
+        );
+        assert_eq!(m.invalid, 0);
+        let rmse = m.image.rmse(&reference.image).unwrap();
+        eprintln!("ir {passes} passes: rmse {rmse:.5}");
+        points.push(((passes as f64).ln(), rmse.ln()));
+    }
+    assert!(
+        points.windows(2).all(|w| w[1].1 < w[0].1),
+        "RMSE must fall with passes: {points:?}"
+    );
+    // Least-squares slope of log RMSE against log passes; Monte Carlo alone would give −0.5.
+    let n = points.len() as f64;
+    let (mx, my) = (
+        points.iter().map(|p| p.0).sum::<f64>() / n,
+        points.iter().map(|p| p.1).sum::<f64>() / n,
+    );
+    let slope = points.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>()
+        / points.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>();
+    eprintln!("ir log-log slope {slope:.3}");
+    assert!(slope < -0.4, "slope {slope}");
+}
+
+/// The talk's point: bounding alone loses the energy of the weak singularity where surfaces meet;
+/// the residual rays give it back. Measured over the crease pixels (first hit within 30 mm of
+/// another surface) with independent seeds for the error bars.
+#[test]
+fn bounding_darkens_creases_and_residual_rays_restore_them() {
+    let reference = cornell_reference_64();
+    let scene = Scene::embedded("cornell-box").unwrap();
+    let mask = crease_mask(&scene, 64, 64, 30.0);
+    let count = mask.iter().filter(|m| **m).count();
+    assert!(count > 300, "crease pixels: {count}");
+    let truth = masked_mean(&reference.image, &mask);
+    let crease_means = |kind| {
+        let v: Vec<DVec3> = (0..6u64)
+            .map(|seed| {
+                masked_mean(
+                    &measure(
+                        &scene,
+                        &settings(kind, SamplerKind::Random, 10, 100 + seed, 64),
+                    )
+                    .image,
+                    &mask,
+                )
+            })
+            .collect();
+        mean_and_std_error(&v)
+    };
+    let (clamped, clamped_se) = crease_means(IntegratorKind::IrClamped);
+    let (compensated, compensated_se) = crease_means(IntegratorKind::Ir);
+    let missing = (truth - clamped) / truth * 100.0;
+    eprintln!(
+        "creases ({count} px): reference {truth:?}, ir-clamped {clamped:?} ± {clamped_se:?} ({missing:?} % missing), ir {compensated:?} ± {compensated_se:?}"
+    );
+    for c in 0..3 {
+        // Clamped is darker by much more than its noise, and by at least 5 %.
+        assert!(
+            truth[c] - clamped[c] > 6.0 * clamped_se[c] && missing[c] > 5.0,
+            "channel {c}: {missing:?} %"
+        );
+    }
+    // The reference's own error is small beside ir's spread; 5 degrees of freedom: 4.5 σ.
+    let sigma = (compensated_se * compensated_se + DVec3::splat(1e-4f64).powf(2.0)).map(f64::sqrt);
+    assert_within("ir over the creases", compensated, truth, sigma, 4.5);
+}
+
+/// With mirrors, glass and glossy surfaces, `ir` still converges to the path tracer: the image
+/// means agree within their combined standard error (caustic splats, specular gathering, glossy
+/// VPLs all contribute).
+#[test]
+fn ir_agrees_with_path_tracer_on_specular_and_glossy_boxes() {
+    for name in ["cornell-specular", "cornell-glossy"] {
+        let scene = Scene::load(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("scenes")
+                .join(name),
+        )
+        .unwrap();
+        let path = measure(
+            &scene,
+            &settings(IntegratorKind::Path, SamplerKind::Random, 256, 8, 48),
+        );
+        let ir = measure(
+            &scene,
+            &settings(IntegratorKind::Ir, SamplerKind::Random, 48, 9, 48),
+        );
+        assert_eq!(path.invalid + ir.invalid, 0);
+        let sigma = (path.std_error * path.std_error + ir.std_error * ir.std_error).map(f64::sqrt);
+        eprintln!(
+            "{name}: path {:?} ± {:?}, ir {:?} ± {:?}",
+            path.mean, path.std_error, ir.mean, ir.std_error
+        );
+        assert_within(
+            &format!("{name}: ir vs path"),
+            ir.mean,
+            path.mean,
+            sigma,
+            4.0,
+        );
+    }
+}
+
+/// The automatic bound scales with the scene, so a scaled or moved box renders the same image
+/// (same seed: the same paths up to rounding).
+#[test]
+fn ir_image_is_invariant_under_scaling() {
+    let s = settings(IntegratorKind::Ir, SamplerKind::Sobol, 6, 3, 32);
+    let base = measure(&Scene::new(cornell(1.0, Vec3::ZERO)).unwrap(), &s);
+    let noise = base
+        .image
+        .rmse(
+            &measure(
+                &Scene::new(cornell(1.0, Vec3::ZERO)).unwrap(),
+                &RenderSettings {
+                    seed: 4,
+                    ..s.clone()
+                },
+            )
+            .image,
+        )
+        .unwrap();
+    for (scale, translate) in [
+        (1e-3f32, Vec3::ZERO),
+        (1e5, Vec3::ZERO),
+        (1.0, Vec3::new(-3e3, 2e3, 1e3)),
+    ] {
+        let m = measure(&Scene::new(cornell(scale, translate)).unwrap(), &s);
+        assert_eq!(m.invalid, 0);
+        let d = m.image.rmse(&base.image).unwrap();
+        eprintln!("ir scale {scale}: rmse to unscaled {d:.5}, seed noise {noise:.5}");
+        assert!(
+            d < 0.25 * noise,
+            "scale {scale} offset {translate}: {d} vs noise {noise}"
+        );
+    }
+}
