@@ -6,6 +6,7 @@
 pub mod camera;
 pub mod embree;
 pub mod error;
+pub mod figures;
 pub mod film;
 pub mod geometry;
 pub mod integrator;

@@ -1,0 +1,209 @@
+//! Plots for the figures: log-log convergence plots and scatter plots of 2-D points, drawn with
+//! `plotters`.
+//!
+//! Decision: every plot is drawn by one generic function over the drawing backend, twice: into
+//! an SVG with title, axis labels and legend (SVG text needs no font), and into an RGB buffer
+//! encoded as PNG without any text (the bitmap backend would need a font crate to draw text;
+//! the PNG's colours are listed in `figures.md`). Left out: error bars (the tables carry the
+//! numbers).
+
+use super::write_png_rgb8;
+use crate::error::{Error, Result};
+use crate::sampling::SamplerKind;
+use glam::Vec2;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::Path;
+
+/// One curve of a plot.
+#[derive(Clone, Debug)]
+pub struct Series {
+    /// Legend text (SVG only).
+    pub label: String,
+    /// Line and marker colour.
+    pub color: RGBColor,
+    /// `(x, y)` points, both positive for log axes.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// The colour each sampler kind has in every plot: random red, jittered orange, halton green,
+/// sobol blue, lattice purple.
+pub fn kind_color(kind: SamplerKind) -> RGBColor {
+    match kind {
+        SamplerKind::Random => RGBColor(214, 39, 40),
+        SamplerKind::Jittered => RGBColor(255, 127, 14),
+        SamplerKind::Halton => RGBColor(44, 160, 44),
+        SamplerKind::Sobol => RGBColor(31, 119, 180),
+        SamplerKind::Lattice => RGBColor(148, 103, 189),
+    }
+}
+
+/// Plot size in pixels.
+const PLOT_SIZE: (u32, u32) = (800, 560);
+
+/// Writes `<stem>.svg` (labelled) and `<stem>.png` (no text) with `series` on log-log axes.
+///
+/// # Errors
+/// No positive points, or a file cannot be written.
+pub fn log_log_plot(
+    stem: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+) -> Result<()> {
+    let svg_path = stem.with_extension("svg");
+    let png_path = stem.with_extension("png");
+    let positive = series
+        .iter()
+        .flat_map(|s| s.points.iter())
+        .filter(|(x, y)| *x > 0.0 && *y > 0.0 && x.is_finite() && y.is_finite());
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for &(x, y) in positive {
+        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+    }
+    if x0 > x1 {
+        return Err(Error::Image {
+            path: png_path,
+            message: "nothing to plot: no positive points".into(),
+        });
+    }
+    // Whole decades on y, a margin of a factor 1.5 on x, so the fitted lines are easy to read.
+    let ranges = (
+        x0 / 1.5,
+        x1 * 1.5,
+        10f64.powf(y0.log10().floor()),
+        10f64.powf(y1.log10().ceil()),
+    );
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, PLOT_SIZE).into_drawing_area();
+        draw_log_log(&root, ranges, Some((title, x_label, y_label)), series)
+            .and_then(|_| root.present())
+            .map_err(|e| plot_error(&svg_path, e))?;
+    }
+    std::fs::write(&svg_path, svg).map_err(|e| Error::io(&svg_path, "cannot write", e))?;
+    let (w, h) = PLOT_SIZE;
+    let mut buffer = vec![0u8; 3 * w as usize * h as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buffer, PLOT_SIZE).into_drawing_area();
+        draw_log_log(&root, ranges, None, series)
+            .and_then(|_| root.present())
+            .map_err(|e| plot_error(&png_path, e))?;
+    }
+    write_png_rgb8(&png_path, w, h, &buffer)
+}
+
+/// A plotting error as an image error on `path`.
+fn plot_error(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Image {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+/// Ranges `(x0, x1, y0, y1)`, all positive.
+type Ranges = (f64, f64, f64, f64);
+
+/// Draws the plot; `text = Some((title, x label, y label))` adds text, a mesh and a legend,
+/// `None` draws a decade grid and the curves only.
+fn draw_log_log<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    (x0, x1, y0, y1): Ranges,
+    text: Option<(&str, &str, &str)>,
+    series: &[Series],
+) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    root.fill(&WHITE)?;
+    let mut builder = ChartBuilder::on(root);
+    builder.margin(20);
+    if let Some((title, _, _)) = text {
+        builder
+            .caption(title, ("sans-serif", 20))
+            .x_label_area_size(45)
+            .y_label_area_size(75);
+    }
+    let mut chart = builder.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?;
+    let grey = RGBColor(215, 215, 215);
+    if let Some((_, x_label, y_label)) = text {
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .x_label_formatter(&|v| format!("{v:.0}"))
+            .draw()?;
+    } else {
+        // Powers of 2 on x (the sample counts), powers of 10 on y.
+        let mut x = 2f64.powf(x0.log2().ceil());
+        while x <= x1 {
+            chart.draw_series(LineSeries::new([(x, y0), (x, y1)], grey))?;
+            x *= 2.0;
+        }
+        let mut y = y0;
+        while y <= y1 * 1.0001 {
+            chart.draw_series(LineSeries::new([(x0, y), (x1, y)], grey))?;
+            y *= 10.0;
+        }
+        chart.draw_series(LineSeries::new(
+            [(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)],
+            BLACK,
+        ))?;
+    }
+    for s in series {
+        let color = s.color;
+        let points: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .copied()
+            .filter(|(x, y)| *x > 0.0 && *y > 0.0)
+            .collect();
+        let line = chart.draw_series(LineSeries::new(points.clone(), color.stroke_width(2)))?;
+        if text.is_some() {
+            line.label(s.label.clone())
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color));
+        }
+        chart.draw_series(points.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
+    }
+    if text.is_some() {
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()?;
+    }
+    Ok(())
+}
+
+/// Writes a PNG scatter plot (`size` × `size`, no text) of points in the unit disk: the unit
+/// circle in grey, each point a dot of `color`.
+///
+/// # Errors
+/// The file cannot be written.
+pub fn disk_scatter_png(path: &Path, size: u32, points: &[Vec2], color: RGBColor) -> Result<()> {
+    let mut buffer = vec![0u8; 3 * size as usize * size as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buffer, (size, size)).into_drawing_area();
+        let draw = || -> std::result::Result<(), DrawingAreaErrorKind<_>> {
+            root.fill(&WHITE)?;
+            let mut chart = ChartBuilder::on(&root)
+                .margin(6)
+                .build_cartesian_2d(-1.02f64..1.02, -1.02f64..1.02)?;
+            let circle: Vec<(f64, f64)> = (0..=256)
+                .map(|i| {
+                    let phi = i as f64 / 256.0 * std::f64::consts::TAU;
+                    (phi.cos(), phi.sin())
+                })
+                .collect();
+            chart.draw_series(LineSeries::new(circle, RGBColor(160, 160, 160)))?;
+            chart.draw_series(
+                points
+                    .iter()
+                    .map(|p| Circle::new((p.x as f64, p.y as f64), 2, color.filled())),
+            )?;
+            root.present()
+        };
+        draw().map_err(|e| plot_error(path, e))?;
+    }
+    write_png_rgb8(path, size, size, &buffer)
+}
