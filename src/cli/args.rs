@@ -14,6 +14,8 @@ pub struct Cli {
 pub enum Command {
     /// Render a scene to a linear OpenEXR image plus an sRGB PNG preview beside it.
     Render(super::render::RenderArgs),
+    /// Reproduce the sampling demonstrations as pictures with measured errors (figures.md).
+    Figures(super::figures::FiguresArgs),
     /// List the scenes embedded in the binary.
     Scenes,
 }

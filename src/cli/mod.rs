@@ -1,6 +1,7 @@
 //! Command-line front end: arguments (clap) to settings, progress on stderr, summary at the end.
 
 mod args;
+mod figures;
 mod progress;
 mod render;
 
@@ -14,6 +15,7 @@ pub fn run() -> Result<ExitCode> {
     let cli = Cli::parse();
     match cli.command {
         Command::Render(args) => render::render_command(args),
+        Command::Figures(args) => figures::figures_command(args),
         Command::Scenes => {
             for name in radiant::scene::load::embedded_names() {
                 println!("{name}");

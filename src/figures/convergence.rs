@@ -222,7 +222,8 @@ impl SquareLightSetup {
         };
         let cos = ls.wi.dot(Vec3::Y).max(0.0) as f64;
         let denominator = pmf as f64 * ls.pdf as f64;
-        if !(denominator > 0.0) {
+        // Also rejects NaN.
+        if denominator.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return [0.0; 2];
         }
         let f = ls.value.x as f64 * cos / denominator;

@@ -15,7 +15,10 @@ fn lambert_formula_matches_the_parallel_rectangle_form_factor() {
         + corner(0.5 - x, 0.5 + z)
         + corner(0.5 + x, 0.5 + z);
     let lambert = setup.closed_form(Integrand::Unoccluded);
-    assert!((sum - lambert).abs() < 1e-12 * lambert, "{sum} vs {lambert}");
+    assert!(
+        (sum - lambert).abs() < 1e-12 * lambert,
+        "{sum} vs {lambert}"
+    );
 }
 
 #[test]
@@ -42,7 +45,11 @@ fn blocker_visibility_agrees_with_the_clipped_polygon() {
     let mut seen = 0;
     for i in 0..64 {
         for j in 0..64 {
-            let p = DVec3::new(-0.5 + (i as f64 + 0.5) / 64.0, 1.0, -0.5 + (j as f64 + 0.5) / 64.0);
+            let p = DVec3::new(
+                -0.5 + (i as f64 + 0.5) / 64.0,
+                1.0,
+                -0.5 + (j as f64 + 0.5) / 64.0,
+            );
             let blocked = setup.blocker.blocks(x, p);
             assert_eq!(blocked, !inside(p), "point {p}");
             seen += !blocked as usize;
@@ -104,9 +111,17 @@ fn random_converges_like_one_over_root_n_and_quasi_random_faster() {
         );
     }
     for &kind in &SamplerKind::ALL[1..] {
-        let bound = if kind == SamplerKind::Sobol { -1.0 } else { -0.7 };
+        let bound = if kind == SamplerKind::Sobol {
+            -1.0
+        } else {
+            -0.7
+        };
         let s = slope(kind, Integrand::Unoccluded);
-        assert!(s < bound, "{} on the smooth integrand: slope {s}", kind.name());
+        assert!(
+            s < bound,
+            "{} on the smooth integrand: slope {s}",
+            kind.name()
+        );
     }
     // (b) edge: never worse than random — a steeper slope, and the RMSE at every n at most
     // random's times 1.5 (random's RMSE estimate has relative sd 0.125; 1.5 is 4 sd).
