@@ -6,11 +6,11 @@
 //!
 //! | file | demonstration | error measured against |
 //! |---|---|---|
-//! | `soft_shadow.rs` | a square light over a floor and an occluder, path traced at equal spp | a 1024-spp render of the same scene |
+//! | `soft_shadow.rs` | a square light over a floor and an occluder, path traced at equal spp | a 2048-spp `random` render of the same scene |
 //! | `zone_plate.rs` | `sin(k r²)` box-filtered at 4 samples per pixel | 32 × 32 midpoint supersampling |
 //! | `hemisphere.rs` | 256 cosine-weighted directions: random, Halton, Fibonacci | closed-form moments |
 //! | `convergence.rs` | irradiance from a square light, with and without an edge, n = 2^2…2^12 | Lambert's polygon formula |
-//! | `cornell.rs` | the Cornell box at 4, 16, 64 spp per sampler | a long render of the same box |
+//! | `cornell.rs` | the Cornell box at 4, 16, 64 spp per sampler | a 2048-spp `random` render of the same box |
 //!
 //! Error measure: root-mean-square error, `RMSE = sqrt(mean (estimate − truth)²)`, over pixels
 //! (images) or over independent randomisations (the convergence study, where every replicate is
