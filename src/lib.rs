@@ -4,6 +4,7 @@
 #![warn(missing_docs)]
 
 pub mod camera;
+pub mod converge;
 pub mod embree;
 pub mod error;
 pub mod film;

@@ -16,6 +16,10 @@ pub enum Command {
     Render(super::render::RenderArgs),
     /// List the scenes embedded in the binary.
     Scenes,
+    /// Render a high-sample path-traced reference, resumably (chunks saved beside the EXR).
+    Reference(super::reference::ReferenceArgs),
+    /// Error against render time for several methods: CSV, log-log plots and a summary.
+    Converge(super::converge::ConvergeArgs),
 }
 
 /// Progress display.

@@ -1,7 +1,9 @@
 //! Command-line front end: arguments (clap) to settings, progress on stderr, summary at the end.
 
 mod args;
+mod converge;
 mod progress;
+mod reference;
 mod render;
 
 use args::{Cli, Command};
@@ -14,6 +16,8 @@ pub fn run() -> Result<ExitCode> {
     let cli = Cli::parse();
     match cli.command {
         Command::Render(args) => render::render_command(args),
+        Command::Reference(args) => reference::reference_command(args),
+        Command::Converge(args) => converge::converge_command(args),
         Command::Scenes => {
             for name in radiant::scene::load::embedded_names() {
                 println!("{name}");
