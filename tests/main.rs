@@ -6,5 +6,7 @@ mod util;
 mod analytic;
 /// The command line: outputs, exit codes, messages, determinism, oiiotool checks.
 mod cli;
+/// `radiant reference` / `radiant converge`, and the RMSE against oiiotool.
+mod converge;
 /// The Cornell box: agreement with an independent renderer, scale invariance.
 mod cornell;

@@ -125,7 +125,8 @@ mod tests {
                 assert_eq!(m.is_emitter(y * 5 + x), near_a || near_b, "({x}, {y})");
             }
         }
-        assert_eq!(m.count(), 9 + 4);
+        // 9 + 4 pixels, (3, 2) in both blocks.
+        assert_eq!(m.count(), 9 + 4 - 1);
         assert!(!m.is_emitter(1000));
         assert!(EmitterMask::from_direct_hits(5, 4, vec![false; 3], true).is_none());
     }
