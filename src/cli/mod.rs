@@ -1,8 +1,10 @@
 //! Command-line front end: arguments (clap) to settings, progress on stderr, summary at the end.
 
 mod args;
+mod converge;
 mod figures;
 mod progress;
+mod reference;
 mod render;
 
 use args::{Cli, Command};
@@ -16,6 +18,8 @@ pub fn run() -> Result<ExitCode> {
     match cli.command {
         Command::Render(args) => render::render_command(args),
         Command::Figures(args) => figures::figures_command(args),
+        Command::Reference(args) => reference::reference_command(args),
+        Command::Converge(args) => converge::converge_command(args),
         Command::Scenes => {
             for name in radiant::scene::load::embedded_names() {
                 println!("{name}");
