@@ -3,8 +3,8 @@
 
 use super::args::ProgressMode;
 use super::progress;
-use super::reference::parse_resolution;
 use super::render::open_scene;
+use super::render::parse_resolution;
 use clap::Args;
 use radiant::converge::reference::load_progress;
 use radiant::converge::report::{write_report, ReferenceInfo, SummaryContext};

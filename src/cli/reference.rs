@@ -4,6 +4,7 @@
 use super::args::ProgressMode;
 use super::progress;
 use super::render::open_scene;
+use super::render::parse_resolution;
 use clap::Args;
 use radiant::converge::reference::{
     progress_path, render_reference, ReferenceJob, DEFAULT_CHUNK_PASSES, REFERENCE_SEED,
@@ -120,18 +121,4 @@ pub fn reference_command(args: ReferenceArgs) -> Result<ExitCode> {
         progress_path(&output).display()
     );
     Ok(ExitCode::SUCCESS)
-}
-
-/// `WxH` to a pair. The same rule as `radiant render --resolution` (src/cli/render.rs keeps its
-/// parser private; when it is shared, this one goes).
-pub fn parse_resolution(s: &str) -> std::result::Result<(u32, u32), String> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| format!("\"{s}\": expected WIDTHxHEIGHT, e.g. 64x64"))?;
-    let side = |v: &str, what: &str| {
-        v.trim()
-            .parse::<u32>()
-            .map_err(|_| format!("\"{s}\": {what} \"{v}\" is not a whole number"))
-    };
-    Ok((side(w, "width")?, side(h, "height")?))
 }

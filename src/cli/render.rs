@@ -214,7 +214,7 @@ pub fn settings_from(args: &RenderArgs, scene: &Scene) -> Result<RenderSettings>
     })
 }
 
-fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
+pub fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
     let (w, h) = s
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("\"{s}\": expected WIDTHxHEIGHT, e.g. 256x256"))?;

@@ -34,34 +34,11 @@ pub use run::{
     checkpoint_times, run_method, ConvergeSettings, Curve, Method, Metric, Snapshot, Target,
 };
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use std::io::Write;
 use std::path::Path;
 
-/// Writes `bytes` to `path` through a temporary file in the same folder renamed into place, so a
-/// report or progress file is never seen half written.
-///
-/// # Errors
-/// The folder does not exist or the file cannot be written.
+/// Writes `bytes` to `path` atomically (the film module's temporary-name-and-rename writer).
 pub(crate) fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => std::path::PathBuf::from("."),
-    };
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .ok_or_else(|| Error::Settings(format!("{} is not a file name", path.display())))?;
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp).map_err(|e| Error::io(path, "cannot create", e))?;
-        f.write_all(bytes)
-            .and_then(|_| f.sync_all())
-            .map_err(|e| Error::io(path, "cannot write", e))?;
-        std::fs::rename(&tmp, path).map_err(|e| Error::io(path, "cannot rename into place", e))
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    crate::film::write_atomically(path, |out| out.write_all(bytes).map_err(|e| e.to_string()))
 }

@@ -15,6 +15,7 @@ mod exr;
 mod image;
 mod png;
 
+pub(crate) use self::exr::write_atomically;
 pub use self::exr::{read_exr, write_exr, ImageMetadata};
 pub use self::image::Image;
 pub use self::png::write_png_preview;
