@@ -128,6 +128,9 @@ pub struct RenderOutput {
     pub stats: RenderStats,
     /// Header data for the output image.
     pub metadata: ImageMetadata,
+    /// Residual (compensation) rays traced per pixel, row-major: where the compensation of the
+    /// bound was spent (all zero for integrators without residual rays).
+    pub residual_rays: Vec<u64>,
 }
 
 /// Renders `scene` with `settings`, reporting to `observer`.
@@ -187,6 +190,7 @@ pub fn render(
     observer.started(&plan);
 
     let mut film = Film::new(width, height);
+    let mut residual_rays = vec![0u64; width as usize * height as usize];
     let mut rays = RayCounts::default();
     let start = Instant::now();
     let mut batch: u64 = 1;
@@ -226,6 +230,7 @@ pub fn render(
                 &mut film,
                 done,
                 count,
+                &mut residual_rays,
             )
         });
         rays.add(&batch_rays);
@@ -271,6 +276,7 @@ pub fn render(
         film,
         stats,
         metadata,
+        residual_rays,
     })
 }
 
@@ -284,6 +290,7 @@ fn render_passes(
     film: &mut Film,
     first: u64,
     count: u64,
+    residual_rays: &mut [u64],
 ) -> (RayCounts, Vec<DVec3>) {
     // Every pass of the batch is prepared first (in parallel: a pass depends on its index only).
     let passes: Vec<PassData> = (first..first + count)
@@ -298,7 +305,8 @@ fn render_passes(
     let per_pass = integrator.samples_per_pass();
     let traced = film
         .rows_mut()
-        .map(|mut row| {
+        .zip(residual_rays.par_chunks_mut(width.max(1)))
+        .map(|(mut row, residual_row)| {
             let mut counts = RayCounts::default();
             let mut row_sums = vec![DVec3::ZERO; count as usize];
             for ((pass, data), row_sum) in
@@ -308,6 +316,7 @@ fn render_passes(
                 for x in 0..row.width() {
                     // The pixel's pass value: the mean of its camera samples of this pass.
                     let mut value = Vec3::ZERO;
+                    let residual_before = counts.residual;
                     for sample in 0..per_pass {
                         let index =
                             (pass * per_pass as u64 + sample as u64).min(u32::MAX as u64) as u32;
@@ -329,6 +338,7 @@ fn render_passes(
                     }
                     row.add(x, value);
                     *row_sum += value.as_dvec3();
+                    residual_row[x as usize] += counts.residual - residual_before;
                 }
             }
             (counts, row_sums)

@@ -52,6 +52,10 @@ pub struct RenderArgs {
     /// Cap on path vertices (biased; for debugging) [default: Russian roulette only].
     #[arg(long)]
     pub max_depth: Option<u32>,
+    /// Also write a PNG of where the residual (compensation) rays were spent: rays per pixel,
+    /// scaled so the busiest pixel is white.
+    #[arg(long, value_name = "PNG")]
+    pub residual_map: Option<PathBuf>,
     /// How progress is shown on stderr.
     #[arg(long, value_enum, default_value_t = ProgressMode::Auto)]
     pub progress: ProgressMode,
@@ -105,6 +109,25 @@ pub fn render_command(args: RenderArgs) -> Result<ExitCode> {
     let image = result.film.mean();
     write_exr(&output, &image, &result.metadata)?;
     write_png_preview(&preview, &image)?;
+    if let Some(path) = &args.residual_map {
+        let max = result
+            .residual_rays
+            .iter()
+            .copied()
+            .max()
+            .unwrap_or(0)
+            .max(1) as f32;
+        let map = radiant::film::Image::from_fn(result.film.width(), result.film.height(), |i| {
+            glam::Vec3::splat(result.residual_rays[i] as f32 / max)
+        });
+        write_png_preview(path, &map)?;
+        eprintln!(
+            "  residual rays: {} in all, at most {} in one pixel; map in {}",
+            result.stats.rays.residual,
+            max as u64,
+            path.display()
+        );
+    }
 
     let s = &result.stats;
     let (w, h) = (result.film.width(), result.film.height());
