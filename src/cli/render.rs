@@ -53,7 +53,7 @@ pub struct RenderArgs {
     #[arg(long)]
     pub max_depth: Option<u32>,
     /// Also write a PNG of where the residual (compensation) rays were spent: rays per pixel,
-    /// scaled so the busiest pixel is white.
+    /// from the fewest (black) to the most (white).
     #[arg(long, value_name = "PNG")]
     pub residual_map: Option<PathBuf>,
     /// How progress is shown on stderr.
@@ -110,21 +110,18 @@ pub fn render_command(args: RenderArgs) -> Result<ExitCode> {
     write_exr(&output, &image, &result.metadata)?;
     write_png_preview(&preview, &image)?;
     if let Some(path) = &args.residual_map {
-        let max = result
-            .residual_rays
-            .iter()
-            .copied()
-            .max()
-            .unwrap_or(0)
-            .max(1) as f32;
+        // Every camera vertex traces at least one short residual ray; the map shows the excess
+        // over that floor, where the recursion in corners and creases spends its rays.
+        let min = result.residual_rays.iter().copied().min().unwrap_or(0);
+        let max = result.residual_rays.iter().copied().max().unwrap_or(0);
+        let span = (max - min).max(1) as f32;
         let map = radiant::film::Image::from_fn(result.film.width(), result.film.height(), |i| {
-            glam::Vec3::splat(result.residual_rays[i] as f32 / max)
+            glam::Vec3::splat((result.residual_rays[i] - min) as f32 / span)
         });
         write_png_preview(path, &map)?;
         eprintln!(
-            "  residual rays: {} in all, at most {} in one pixel; map in {}",
+            "  residual rays: {} in all, {min} to {max} per pixel; map (black {min}, white {max}) in {}",
             result.stats.rays.residual,
-            max as u64,
             path.display()
         );
     }

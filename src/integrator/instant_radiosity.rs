@@ -39,8 +39,8 @@
 //! | name        | meaning                                              | default          |
 //! |-------------|------------------------------------------------------|------------------|
 //! | `bound`     | b, in 1/length² of the scene's units                 | (10/D)²          |
-//! | `vpl_paths` | light paths per pass (N)                             | 64               |
-//! | `subsets`   | camera samples per pixel per pass = VPL subsets (S)  | 4                |
+//! | `vpl_paths` | light paths per pass (N)                             | 32               |
+//! | `subsets`   | camera samples per pixel per pass = VPL subsets (S)  | 8                |
 
 use super::RayCounts;
 use crate::camera::Camera;
@@ -55,9 +55,9 @@ use glam::Vec3;
 /// Vertices after which a camera path is cut even if roulette has not ended it (counted).
 pub const SAFETY_DEPTH: u32 = 1024;
 /// Default light paths per pass.
-pub const DEFAULT_VPL_PATHS: u32 = 64;
+pub const DEFAULT_VPL_PATHS: u32 = 32;
 /// Default camera samples per pixel per pass (= VPL subsets).
-pub const DEFAULT_SUBSETS: u32 = 4;
+pub const DEFAULT_SUBSETS: u32 = 8;
 /// Shadow rays handed to Embree at once (packets of 8 inside).
 const SHADOW_BATCH: usize = 64;
 
