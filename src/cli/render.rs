@@ -110,13 +110,16 @@ pub fn render_command(args: RenderArgs) -> Result<ExitCode> {
     write_exr(&output, &image, &result.metadata)?;
     write_png_preview(&preview, &image)?;
     if let Some(path) = &args.residual_map {
-        // Every camera vertex traces at least one short residual ray; the map shows the excess
-        // over that floor, where the recursion in corners and creases spends its rays.
-        let min = result.residual_rays.iter().copied().min().unwrap_or(0);
+        // Every camera vertex traces one short residual ray per sample; the map shows the excess
+        // over that floor (the median pixel), where the recursion in corners and creases spends
+        // its rays.
+        let mut sorted = result.residual_rays.clone();
+        sorted.sort_unstable();
+        let min = sorted.get(sorted.len() / 2).copied().unwrap_or(0);
         let max = result.residual_rays.iter().copied().max().unwrap_or(0);
         let span = (max - min).max(1) as f32;
         let map = radiant::film::Image::from_fn(result.film.width(), result.film.height(), |i| {
-            glam::Vec3::splat((result.residual_rays[i] - min) as f32 / span)
+            glam::Vec3::splat(result.residual_rays[i].saturating_sub(min) as f32 / span)
         });
         write_png_preview(path, &map)?;
         eprintln!(
