@@ -1,5 +1,5 @@
 # The two commands of the README. Both install missing Debian packages first (scripts/deps).
-.PHONY: render test deps bench
+.PHONY: render test deps bench ir-figures
 
 # Render the embedded default scene (the Cornell box) to cornell-box.exr + cornell-box.png.
 render: deps
@@ -40,3 +40,11 @@ $(CONVERGE_REF):
 converge-reference: deps
 	cargo run --release --quiet -- reference cornell-box --spp $(CONVERGE_REF_SPP) --chunk 8192 \
 		--resolution $(CONVERGE_RES) -o $(CONVERGE_REF) --progress plain
+
+# The talk's picture pair (bounded only vs bounded + residual rays) and where the residual rays
+# went, into docs/instant-radiosity/ (about a minute).
+IR_FIGURE_PASSES ?= 32
+ir-figures: deps
+	cargo build --release --quiet
+	cd docs/instant-radiosity && ../../target/release/radiant render --integrator ir-clamped --sampler sobol --passes $(IR_FIGURE_PASSES) --progress none -o ir-clamped.exr
+	cd docs/instant-radiosity && ../../target/release/radiant render --integrator ir --sampler sobol --passes $(IR_FIGURE_PASSES) --residual-map residual-rays.png --progress none -o ir.exr
