@@ -21,6 +21,8 @@ struct Embree {
 fn main() {
     println!("cargo:rerun-if-changed=ffi/embree_shim.h");
     println!("cargo:rerun-if-changed=ffi/embree_shim.c");
+    println!("cargo:rerun-if-changed=ffi/embree_bench.h");
+    println!("cargo:rerun-if-changed=ffi/embree_bench.c");
     println!("cargo:rerun-if-env-changed=EMBREE_DIR");
     let out = PathBuf::from(env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
 
@@ -46,6 +48,7 @@ fn main() {
 
     bindgen::Builder::default()
         .header("ffi/embree_shim.h")
+        .header("ffi/embree_bench.h")
         .allowlist_function("rd_.*")
         .allowlist_type("rd_.*")
         .allowlist_var("RD_.*")
@@ -107,6 +110,10 @@ fn compile_shim(embree: &Embree) {
     let mut build = cc::Build::new();
     build
         .file("ffi/embree_shim.c")
+        // The raw-C baseline of benches/rays.rs. Compiled always (cargo does not tell a build
+        // script whether a bench is being built), but it lands in the static archive as its own
+        // object, which the linker leaves out of anything that does not call it.
+        .file("ffi/embree_bench.c")
         .flag_if_supported("-std=c11");
     if let Some(include) = &embree.include {
         build.include(include);

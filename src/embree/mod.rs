@@ -38,6 +38,7 @@
 //!   curves; the renderer needs triangles only.
 #![allow(unsafe_code)]
 
+pub mod baseline;
 mod sys;
 #[cfg(test)]
 mod tests;

@@ -331,3 +331,52 @@ fn every_build_option_gives_the_same_answers() {
         }
     }
 }
+
+#[test]
+fn raw_c_baseline_counts_the_wrappers_hits() {
+    use super::baseline::{RawQuery, RawRays};
+    let accel = small_mesh();
+    // 3001 rays in tasks of 1000: a partial last task and a partial last packet.
+    let rays = random_rays(3001, 13);
+    let hits = rays.iter().filter(|r| accel.intersect(r).is_some()).count() as u64;
+    let occluded = rays.iter().filter(|r| accel.occluded(r)).count() as u64;
+    let raw = RawRays::new(&rays).unwrap();
+    assert_eq!(raw.len(), rays.len());
+    for (query, expected) in [
+        (RawQuery::Intersect1, hits),
+        (RawQuery::Occluded1, occluded),
+        (RawQuery::Intersect8, hits),
+        (RawQuery::Occluded8, occluded),
+    ] {
+        for threads in [1, 2] {
+            let run = accel.trace_raw_c(&raw, 3, 1000, query, threads).unwrap();
+            assert_eq!(run.hits, 3 * expected, "{query:?}, {threads} threads");
+            assert!(run.wall_seconds >= 0.0 && run.cpu_seconds >= 0.0);
+        }
+    }
+    assert!(hits > 100 && hits < rays.len() as u64);
+}
+
+#[test]
+fn raw_c_baseline_rejects_what_it_cannot_trace() {
+    use super::baseline::{RawQuery, RawRays};
+    let accel = small_mesh();
+    let bad = Ray {
+        origin: Vec3::ZERO,
+        dir: Vec3::ZERO,
+        t_min: 0.0,
+        t_max: 1.0,
+    };
+    assert!(RawRays::new(&[bad]).is_err());
+    let raw = RawRays::new(&random_rays(10, 1)).unwrap();
+    assert!(accel
+        .trace_raw_c(&raw, 1, 0, RawQuery::Occluded1, 1)
+        .is_err());
+    assert!(accel
+        .trace_raw_c(&raw, 1, 4, RawQuery::Occluded1, 0)
+        .is_err());
+    let empty = RawRays::new(&[]).unwrap();
+    assert!(accel
+        .trace_raw_c(&empty, 1, 4, RawQuery::Occluded1, 1)
+        .is_err());
+}
