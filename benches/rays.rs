@@ -25,6 +25,7 @@ use std::time::Instant;
 
 use glam::{Vec2, Vec3};
 use radiant::camera::{Camera, CameraDesc};
+use radiant::embree::baseline::{RawQuery, RawRays};
 use radiant::embree::{Accel, BuildOptions, BuildQuality, Device, SceneBuilder};
 use radiant::geometry::{Frame, Ray};
 use radiant::sampling::warp::{square_to_cosine_hemisphere, square_to_uniform_triangle};
@@ -353,7 +354,7 @@ enum Query {
     Occluded,
 }
 
-#[derive(Clone, Copy, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 enum Mode {
     Single,
     Batch,
@@ -473,16 +474,83 @@ fn build(device: &Device, mesh: &Mesh, options: BuildOptions) -> (Accel, f64) {
     (accel, t0.elapsed().as_secs_f64())
 }
 
-/// §9's raw C numbers: [single, packet of 8] × [1 thread, 2 threads]; None where not measured.
-type Reference = [[Option<f64>; 2]; 2];
-
+/// One ray kind of the table, with its rays in both forms.
 struct Scenario<'a> {
     name: &'a str,
     rays: &'a RaySet,
+    /// The same rays as plain floats for the raw-C baseline.
+    raw: RawRays,
     query: Query,
-    reference: Reference,
 }
 
+impl<'a> Scenario<'a> {
+    fn new(name: &'a str, rays: &'a RaySet, query: Query) -> Self {
+        let raw = RawRays::new(&rays.rays).expect("bench rays are traceable");
+        Scenario {
+            name,
+            rays,
+            raw,
+            query,
+        }
+    }
+}
+
+/// The raw-C query that `q` in `mode` is compared against.
+fn raw_query(q: Query, mode: Mode) -> RawQuery {
+    match (q, mode) {
+        (Query::Intersect, Mode::Single) => RawQuery::Intersect1,
+        (Query::Occluded, Mode::Single) => RawQuery::Occluded1,
+        (Query::Intersect, Mode::Batch) => RawQuery::Intersect8,
+        (Query::Occluded, Mode::Batch) => RawQuery::Occluded8,
+    }
+}
+
+/// One timed run: (wall Mrays/s, CPU Mrays/s, hits).
+type Run = (f64, f64, u64);
+
+/// One run through the wrapper on `pool`.
+fn wrapper_run(
+    pool: &rayon::ThreadPool,
+    accel: &Accel,
+    rays: &RaySet,
+    q: Query,
+    mode: Mode,
+) -> Run {
+    let threads = pool.current_num_threads() as f64;
+    let mrays = rays.len() as f64 / 1e6;
+    let c0 = process_cpu_seconds();
+    let t0 = Instant::now();
+    let hits = std::hint::black_box(trace(pool, accel, rays, q, mode));
+    let wall = t0.elapsed().as_secs_f64();
+    let cpu = match (c0, process_cpu_seconds()) {
+        (Some(a), Some(b)) if b > a => (b - a) / threads,
+        _ => wall,
+    };
+    (mrays / wall, mrays / cpu, hits as u64)
+}
+
+/// One run of the raw-C baseline on `threads` threads, same rays, same repeats, same tasks.
+fn raw_run(accel: &Accel, s: &Scenario, mode: Mode, threads: usize) -> Run {
+    let run = accel
+        .trace_raw_c(
+            &s.raw,
+            s.rays.repeat,
+            TASK_RAYS,
+            raw_query(s.query, mode),
+            threads,
+        )
+        .expect("raw-C baseline");
+    let mrays = s.rays.len() as f64 / 1e6;
+    (
+        mrays / run.wall_seconds,
+        mrays / (run.cpu_seconds / threads as f64),
+        run.hits,
+    )
+}
+
+/// Prints, per ray kind × mode × threads, wrapper and raw-C throughput on the identical workload
+/// and their ratio. The two alternate run by run (after one warm-up each), so a change in the
+/// machine's load hits both; each column is the median of `runs`.
 fn table(
     scene: &str,
     accel: &Accel,
@@ -491,35 +559,50 @@ fn table(
     pools: &[rayon::ThreadPool],
 ) {
     println!(
-        "\n{scene}: Mrays/s, median of {runs}; cpu = rays per CPU-second of our threads × threads; \
-         raw C from notes/embree.md §9; ratio = cpu / C"
+        "\n{scene}: Mrays/s, median of {runs} alternating runs. wall = rays / wall time; \
+         cpu = rays / (CPU time of the tracing threads / threads); ratio = wrapper / raw C"
     );
     println!(
-        "{:<24} {:>7} {:>4} {:>8} {:>8} {:>8} {:>6}",
-        "rays", "mode", "thr", "wall", "cpu", "raw C", "ratio"
+        "| rays | mode | thr | wrapper wall | raw C wall | ratio wall | wrapper cpu | raw C cpu | ratio cpu |"
     );
+    println!("|---|---|---|---|---|---|---|---|---|");
     for s in scenarios {
-        for (mi, mode) in [Mode::Single, Mode::Batch].into_iter().enumerate() {
-            for (ti, p) in pools.iter().enumerate() {
-                let rate = mrays_per_s(p, accel, s.rays, s.query, mode, runs);
-                let reference = s.reference[mi][ti];
-                let (c, ratio) = match reference {
-                    Some(c) => (format!("{c:.2}"), format!("{:.2}", rate.cpu / c)),
-                    None => ("-".into(), "-".into()),
-                };
+        for mode in [Mode::Single, Mode::Batch] {
+            for p in pools {
+                let threads = p.current_num_threads();
+                std::hint::black_box(wrapper_run(p, accel, s.rays, s.query, mode));
+                std::hint::black_box(raw_run(accel, s, mode, threads));
+                let (mut w, mut c) = (Vec::new(), Vec::new());
+                for _ in 0..runs {
+                    let wr = wrapper_run(p, accel, s.rays, s.query, mode);
+                    let cr = raw_run(accel, s, mode, threads);
+                    // Same scene, same rays: the same answers, or the comparison is void.
+                    assert_eq!(
+                        wr.2, cr.2,
+                        "{} {mode:?}: wrapper and raw C disagree",
+                        s.name
+                    );
+                    w.push(wr);
+                    c.push(cr);
+                }
+                let med = |v: &[Run], f: fn(&Run) -> f64| median(v.iter().map(f).collect());
+                let (ww, wc) = (med(&w, |r| r.0), med(&w, |r| r.1));
+                let (cw, cc) = (med(&c, |r| r.0), med(&c, |r| r.1));
                 println!(
-                    "{:<24} {:>7} {:>4} {:>8.2} {:>8.2} {:>8} {:>6}",
+                    "| {} | {} | {} | {:.2} | {:.2} | {:.3} | {:.2} | {:.2} | {:.3} |",
                     s.name,
                     if mode == Mode::Single {
                         "single"
                     } else {
                         "batch8"
                     },
-                    ti + 1,
-                    rate.wall,
-                    rate.cpu,
-                    c,
-                    ratio
+                    threads,
+                    ww,
+                    cw,
+                    ww / cw,
+                    wc,
+                    cc,
+                    wc / cc
                 );
             }
         }
@@ -638,73 +721,40 @@ fn main() {
     );
     let big_sets = ray_sets(&big, &big_accel, &big_cam, 256, 1 << 16, 1 << 18, &sampler);
 
-    let s = |x: f64| Some(x);
     if wants("cornell") {
-        let cornell_scenarios = [
-            Scenario {
-                name: "camera",
-                rays: &cornell_sets.camera,
-                query: Query::Intersect,
-                reference: [[s(13.9), s(26.1)], [s(18.5), s(37.1)]],
-            },
-            Scenario {
-                name: "diffuse bounce",
-                rays: &cornell_sets.diffuse,
-                query: Query::Intersect,
-                reference: [[s(10.5), s(21.1)], [s(12.1), s(24.0)]],
-            },
-            Scenario {
-                name: "shadow, random pairs",
-                rays: &cornell_sets.shadow_pairs,
-                query: Query::Occluded,
-                reference: [[s(10.8), s(21.7)], [s(12.7), s(25.2)]],
-            },
-            Scenario {
-                name: "shadow, VPL gather",
-                rays: &cornell_sets.gather,
-                query: Query::Occluded,
-                reference: [[s(14.4), s(27.7)], [s(39.1), s(73.1)]],
-            },
+        let scenarios = [
+            Scenario::new("camera", &cornell_sets.camera, Query::Intersect),
+            Scenario::new("diffuse bounce", &cornell_sets.diffuse, Query::Intersect),
+            Scenario::new(
+                "shadow, random pairs",
+                &cornell_sets.shadow_pairs,
+                Query::Occluded,
+            ),
+            Scenario::new("shadow, VPL gather", &cornell_sets.gather, Query::Occluded),
         ];
         table(
             "Cornell box (32 triangles, 256² camera rays)",
             &cornell_accel,
-            &cornell_scenarios,
-            7,
+            &scenarios,
+            5,
             &pools,
         );
     }
     if wants("big") {
-        let big_scenarios = [
-            Scenario {
-                name: "camera",
-                rays: &big_sets.camera,
-                query: Query::Intersect,
-                reference: [[s(4.87), None], [s(5.25), None]],
-            },
-            Scenario {
-                name: "diffuse bounce",
-                rays: &big_sets.diffuse,
-                query: Query::Intersect,
-                reference: [[s(2.38), None], [s(2.44), None]],
-            },
-            Scenario {
-                name: "shadow, random pairs",
-                rays: &big_sets.shadow_pairs,
-                query: Query::Occluded,
-                reference: [[s(1.36), None], [s(1.32), None]],
-            },
-            Scenario {
-                name: "shadow, VPL gather",
-                rays: &big_sets.gather,
-                query: Query::Occluded,
-                reference: [[s(4.30), None], [s(6.74), None]],
-            },
+        let scenarios = [
+            Scenario::new("camera", &big_sets.camera, Query::Intersect),
+            Scenario::new("diffuse bounce", &big_sets.diffuse, Query::Intersect),
+            Scenario::new(
+                "shadow, random pairs",
+                &big_sets.shadow_pairs,
+                Query::Occluded,
+            ),
+            Scenario::new("shadow, VPL gather", &big_sets.gather, Query::Occluded),
         ];
         table(
             "Spheres in a box (1,032,204 triangles, 256² camera rays)",
             &big_accel,
-            &big_scenarios,
+            &scenarios,
             5,
             &pools,
         );

@@ -21,29 +21,59 @@
 #define RD_HAVE_MXCSR 0
 #endif
 
-/* --- Layout checks: the shim's structs are its own, but their alignment is what Rust relies on,
- * and the Embree structs copied field by field are checked so a header change fails the build. */
-_Static_assert(sizeof(rd_ray) == 32 && _Alignof(rd_ray) == 16, "rd_ray layout");
-_Static_assert(offsetof(rd_ray, tnear) == 12 && offsetof(rd_ray, dir) == 16 &&
-                   offsetof(rd_ray, tfar) == 28,
-               "rd_ray offsets");
-_Static_assert(sizeof(rd_hit) == 32 && _Alignof(rd_hit) == 16, "rd_hit layout");
-_Static_assert(offsetof(rd_hit, t) == 12 && offsetof(rd_hit, prim_id) == 24 &&
-                   offsetof(rd_hit, geom_id) == 28,
-               "rd_hit offsets");
-_Static_assert(sizeof(struct RTCRay) == 48 && offsetof(struct RTCRay, tfar) == 32 &&
-                   offsetof(struct RTCRay, mask) == 36,
-               "RTCRay layout as documented");
-_Static_assert(offsetof(struct RTCRayHit, hit) == 48 && offsetof(struct RTCHit, primID) == 20 &&
-                   offsetof(struct RTCHit, geomID) == 24,
-               "RTCRayHit layout as documented");
-_Static_assert(_Alignof(struct RTCRayHit8) == 32 && _Alignof(struct RTCRay8) == 32,
-               "8-wide packets are 32-byte aligned");
-_Static_assert(sizeof(rd_ray8) == 256 && _Alignof(rd_ray8) == 32 && offsetof(rd_ray8, tfar) == 224,
-               "rd_ray8 layout");
-_Static_assert(sizeof(rd_hit8) == 256 && _Alignof(rd_hit8) == 32 &&
-                   offsetof(rd_hit8, geom_id) == 224,
-               "rd_hit8 layout");
+/* --- Layout checks: the shim's ray and hit structs are handed to Embree as Embree's own, so every
+ * field must sit at Embree's offset and each struct must be at least as large as Embree's (a
+ * header change then fails the build instead of corrupting memory). */
+#define RD_SAME_FIELD(ours, f, theirs, g) (offsetof(ours, f) == offsetof(struct theirs, g))
+_Static_assert(RTC_MAX_INSTANCE_LEVEL_COUNT == 1, "one instance level in rd_hit");
+_Static_assert(sizeof(rd_ray) == sizeof(struct RTCRay) && _Alignof(rd_ray) == _Alignof(struct RTCRay),
+               "rd_ray is RTCRay");
+_Static_assert(RD_SAME_FIELD(rd_ray, org_x, RTCRay, org_x) && RD_SAME_FIELD(rd_ray, org_y, RTCRay, org_y) &&
+                   RD_SAME_FIELD(rd_ray, org_z, RTCRay, org_z) && RD_SAME_FIELD(rd_ray, tnear, RTCRay, tnear) &&
+                   RD_SAME_FIELD(rd_ray, dir_x, RTCRay, dir_x) && RD_SAME_FIELD(rd_ray, dir_y, RTCRay, dir_y) &&
+                   RD_SAME_FIELD(rd_ray, dir_z, RTCRay, dir_z) && RD_SAME_FIELD(rd_ray, time, RTCRay, time) &&
+                   RD_SAME_FIELD(rd_ray, tfar, RTCRay, tfar) && RD_SAME_FIELD(rd_ray, mask, RTCRay, mask) &&
+                   RD_SAME_FIELD(rd_ray, id, RTCRay, id) && RD_SAME_FIELD(rd_ray, flags, RTCRay, flags),
+               "rd_ray fields at RTCRay offsets");
+_Static_assert(sizeof(rd_hit) >= sizeof(struct RTCHit) && _Alignof(rd_hit) == _Alignof(struct RTCHit),
+               "rd_hit holds an RTCHit");
+_Static_assert(RD_SAME_FIELD(rd_hit, ng_x, RTCHit, Ng_x) && RD_SAME_FIELD(rd_hit, ng_y, RTCHit, Ng_y) &&
+                   RD_SAME_FIELD(rd_hit, ng_z, RTCHit, Ng_z) && RD_SAME_FIELD(rd_hit, u, RTCHit, u) &&
+                   RD_SAME_FIELD(rd_hit, v, RTCHit, v) && RD_SAME_FIELD(rd_hit, prim_id, RTCHit, primID) &&
+                   RD_SAME_FIELD(rd_hit, geom_id, RTCHit, geomID) &&
+                   RD_SAME_FIELD(rd_hit, inst_id, RTCHit, instID),
+               "rd_hit fields at RTCHit offsets");
+_Static_assert(sizeof(rd_rayhit) >= sizeof(struct RTCRayHit) &&
+                   _Alignof(rd_rayhit) == _Alignof(struct RTCRayHit) &&
+                   RD_SAME_FIELD(rd_rayhit, ray, RTCRayHit, ray) && RD_SAME_FIELD(rd_rayhit, hit, RTCRayHit, hit),
+               "rd_rayhit holds an RTCRayHit");
+_Static_assert(sizeof(rd_ray8) == sizeof(struct RTCRay8) && _Alignof(rd_ray8) == _Alignof(struct RTCRay8),
+               "rd_ray8 is RTCRay8");
+_Static_assert(RD_SAME_FIELD(rd_ray8, org_x, RTCRay8, org_x) && RD_SAME_FIELD(rd_ray8, org_y, RTCRay8, org_y) &&
+                   RD_SAME_FIELD(rd_ray8, org_z, RTCRay8, org_z) && RD_SAME_FIELD(rd_ray8, tnear, RTCRay8, tnear) &&
+                   RD_SAME_FIELD(rd_ray8, dir_x, RTCRay8, dir_x) && RD_SAME_FIELD(rd_ray8, dir_y, RTCRay8, dir_y) &&
+                   RD_SAME_FIELD(rd_ray8, dir_z, RTCRay8, dir_z) && RD_SAME_FIELD(rd_ray8, time, RTCRay8, time) &&
+                   RD_SAME_FIELD(rd_ray8, tfar, RTCRay8, tfar) && RD_SAME_FIELD(rd_ray8, mask, RTCRay8, mask) &&
+                   RD_SAME_FIELD(rd_ray8, id, RTCRay8, id) && RD_SAME_FIELD(rd_ray8, flags, RTCRay8, flags),
+               "rd_ray8 fields at RTCRay8 offsets");
+_Static_assert(sizeof(rd_hit8) >= sizeof(struct RTCHit8) && _Alignof(rd_hit8) == _Alignof(struct RTCHit8),
+               "rd_hit8 holds an RTCHit8");
+_Static_assert(RD_SAME_FIELD(rd_hit8, ng_x, RTCHit8, Ng_x) && RD_SAME_FIELD(rd_hit8, ng_y, RTCHit8, Ng_y) &&
+                   RD_SAME_FIELD(rd_hit8, ng_z, RTCHit8, Ng_z) && RD_SAME_FIELD(rd_hit8, u, RTCHit8, u) &&
+                   RD_SAME_FIELD(rd_hit8, v, RTCHit8, v) && RD_SAME_FIELD(rd_hit8, prim_id, RTCHit8, primID) &&
+                   RD_SAME_FIELD(rd_hit8, geom_id, RTCHit8, geomID) &&
+                   RD_SAME_FIELD(rd_hit8, inst_id, RTCHit8, instID),
+               "rd_hit8 fields at RTCHit8 offsets");
+_Static_assert(sizeof(rd_rayhit8) >= sizeof(struct RTCRayHit8) &&
+                   _Alignof(rd_rayhit8) == _Alignof(struct RTCRayHit8) &&
+                   RD_SAME_FIELD(rd_rayhit8, ray, RTCRayHit8, ray) &&
+                   RD_SAME_FIELD(rd_rayhit8, hit, RTCRayHit8, hit),
+               "rd_rayhit8 holds an RTCRayHit8");
+#if defined(RTC_GEOMETRY_INSTANCE_ARRAY)
+_Static_assert(RD_SAME_FIELD(rd_hit, inst_prim_id, RTCHit, instPrimID) &&
+                   RD_SAME_FIELD(rd_hit8, inst_prim_id, RTCHit8, instPrimID),
+               "inst_prim_id at Embree 4's instPrimID");
+#endif
 _Static_assert(RTC_INVALID_GEOMETRY_ID == RD_INVALID_ID, "invalid geometry id");
 _Static_assert(RTC_BUILD_QUALITY_LOW == RD_QUALITY_LOW && RTC_BUILD_QUALITY_MEDIUM == RD_QUALITY_MEDIUM &&
                    RTC_BUILD_QUALITY_HIGH == RD_QUALITY_HIGH,
@@ -228,23 +258,7 @@ int rd_scene_commit(rd_device *device, rd_scene *scene, int quality, bool robust
 #define RD_FLOAT_ENV_LEAVE ((void)0)
 #endif
 
-/* --- Queries. */
-static inline void rd_fill_ray(struct RTCRay *r, const rd_ray *ray) {
-    r->org_x = ray->org[0];
-    r->org_y = ray->org[1];
-    r->org_z = ray->org[2];
-    r->tnear = ray->tnear;
-    r->dir_x = ray->dir[0];
-    r->dir_y = ray->dir[1];
-    r->dir_z = ray->dir[2];
-    r->time = 0.0f;
-    r->tfar = ray->tfar;
-    /* Ray masking is compiled into Debian's Embree: a zero mask would hit nothing. */
-    r->mask = 0xFFFFFFFFu;
-    r->id = 0;
-    r->flags = 0;
-}
-
+/* --- Queries. The caller's structs are Embree's (see the layout checks above): no copies. */
 #if RTC_VERSION_MAJOR >= 4
 #define RD_QUERY_FLAGS(coherent) ((coherent) ? RTC_RAY_QUERY_FLAG_COHERENT : RTC_RAY_QUERY_FLAG_INCOHERENT)
 #else
@@ -252,78 +266,45 @@ static inline void rd_fill_ray(struct RTCRay *r, const rd_ray *ray) {
     ((coherent) ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT)
 #endif
 
-static inline void rd_intersect1_raw(RTCScene scene, struct RTCRayHit *rh) {
+bool rd_intersect1(rd_scene *scene, rd_rayhit *rayhit) {
+    struct RTCRayHit *rh = (struct RTCRayHit *)rayhit;
+    RD_FLOAT_ENV_ENTER;
 #if RTC_VERSION_MAJOR >= 4
     struct RTCIntersectArguments args;
     rtcInitIntersectArguments(&args);
-    rtcIntersect1(scene, rh, &args);
+    rtcIntersect1((RTCScene)scene, rh, &args);
 #else
     struct RTCIntersectContext context;
     rtcInitIntersectContext(&context);
-    rtcIntersect1(scene, &context, rh);
+    rtcIntersect1((RTCScene)scene, &context, rh);
 #endif
-}
-
-bool rd_intersect1(rd_scene *scene, const rd_ray *ray, rd_hit *hit) {
-    struct RTCRayHit rh;
-    rd_fill_ray(&rh.ray, ray);
-    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-    RD_FLOAT_ENV_ENTER;
-    rd_intersect1_raw((RTCScene)scene, &rh);
     RD_FLOAT_ENV_LEAVE;
-    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
-    hit->ng[0] = rh.hit.Ng_x;
-    hit->ng[1] = rh.hit.Ng_y;
-    hit->ng[2] = rh.hit.Ng_z;
-    hit->t = rh.ray.tfar;
-    hit->u = rh.hit.u;
-    hit->v = rh.hit.v;
-    hit->prim_id = rh.hit.primID;
-    hit->geom_id = rh.hit.geomID;
-    return true;
+    return rh->hit.geomID != RTC_INVALID_GEOMETRY_ID;
 }
 
-bool rd_occluded1(rd_scene *scene, const rd_ray *ray) {
-    struct RTCRay r;
-    rd_fill_ray(&r, ray);
+bool rd_occluded1(rd_scene *scene, rd_ray *ray) {
+    struct RTCRay *r = (struct RTCRay *)ray;
     RD_FLOAT_ENV_ENTER;
 #if RTC_VERSION_MAJOR >= 4
     struct RTCOccludedArguments args;
     rtcInitOccludedArguments(&args);
-    rtcOccluded1((RTCScene)scene, &r, &args);
+    rtcOccluded1((RTCScene)scene, r, &args);
 #else
     struct RTCIntersectContext context;
     rtcInitIntersectContext(&context);
-    rtcOccluded1((RTCScene)scene, &context, &r);
+    rtcOccluded1((RTCScene)scene, &context, r);
 #endif
     RD_FLOAT_ENV_LEAVE;
     /* Embree marks an occluded ray by tfar = -inf. */
-    return r.tfar < 0.0f;
+    return r->tfar < 0.0f;
 }
 
-/* Copies a shim packet into Embree's: whole 8-float arrays (vectorised by the compiler), the
- * fields the shim does not expose set to their neutral values, and the active-lane mask. */
-static inline void rd_fill_ray8(struct RTCRay8 *r, int valid[8], const rd_ray8 *p) {
-    for (int i = 0; i < 8; i++) {
-        r->org_x[i] = p->org_x[i];
-        r->org_y[i] = p->org_y[i];
-        r->org_z[i] = p->org_z[i];
-        r->tnear[i] = p->tnear[i];
-        r->dir_x[i] = p->dir_x[i];
-        r->dir_y[i] = p->dir_y[i];
-        r->dir_z[i] = p->dir_z[i];
-        r->time[i] = 0.0f;
-        r->tfar[i] = p->tfar[i];
-        r->mask[i] = 0xFFFFFFFFu;
-        r->id[i] = 0;
-        r->flags[i] = 0;
-        valid[i] = p->tnear[i] <= p->tfar[i] ? -1 : 0;
-    }
+/* Active lanes (tnear <= tfar; false for NaN) as Embree's valid mask. */
+static inline void rd_valid8(int valid[8], const rd_ray8 *p) {
+    for (int i = 0; i < 8; i++) valid[i] = p->tnear[i] <= p->tfar[i] ? -1 : 0;
 }
 
-void rd_intersect8(rd_scene *scene, const rd_ray8 *packets, rd_hit8 *hits, size_t count,
-                   bool coherent) {
+void rd_intersect8(rd_scene *scene, rd_rayhit8 *packets, size_t count, bool coherent) {
     RTCScene s = (RTCScene)scene;
 #if RTC_VERSION_MAJOR >= 4
     struct RTCIntersectArguments args;
@@ -336,35 +317,19 @@ void rd_intersect8(rd_scene *scene, const rd_ray8 *packets, rd_hit8 *hits, size_
 #endif
     RD_FLOAT_ENV_ENTER;
     for (size_t p = 0; p < count; p++) {
-        struct RTCRayHit8 rh;
         _Alignas(32) int valid[8];
-        rd_fill_ray8(&rh.ray, valid, &packets[p]);
-        for (int i = 0; i < 8; i++) {
-            rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
-            rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
-        }
+        rd_valid8(valid, &packets[p].ray);
+        struct RTCRayHit8 *rh = (struct RTCRayHit8 *)&packets[p];
 #if RTC_VERSION_MAJOR >= 4
-        rtcIntersect8(valid, s, &rh, &args);
+        rtcIntersect8(valid, s, rh, &args);
 #else
-        rtcIntersect8(valid, s, &context, &rh);
+        rtcIntersect8(valid, s, &context, rh);
 #endif
-        rd_hit8 *h = &hits[p];
-        for (int i = 0; i < 8; i++) {
-            h->ng_x[i] = rh.hit.Ng_x[i];
-            h->ng_y[i] = rh.hit.Ng_y[i];
-            h->ng_z[i] = rh.hit.Ng_z[i];
-            h->t[i] = rh.ray.tfar[i];
-            h->u[i] = rh.hit.u[i];
-            h->v[i] = rh.hit.v[i];
-            h->prim_id[i] = rh.hit.primID[i];
-            h->geom_id[i] = rh.hit.geomID[i];
-        }
     }
     RD_FLOAT_ENV_LEAVE;
 }
 
-void rd_occluded8(rd_scene *scene, const rd_ray8 *packets, bool *occluded, size_t count,
-                  bool coherent) {
+void rd_occluded8(rd_scene *scene, rd_ray8 *packets, size_t count, bool coherent) {
     RTCScene s = (RTCScene)scene;
 #if RTC_VERSION_MAJOR >= 4
     struct RTCOccludedArguments args;
@@ -377,16 +342,14 @@ void rd_occluded8(rd_scene *scene, const rd_ray8 *packets, bool *occluded, size_
 #endif
     RD_FLOAT_ENV_ENTER;
     for (size_t p = 0; p < count; p++) {
-        struct RTCRay8 r;
         _Alignas(32) int valid[8];
-        rd_fill_ray8(&r, valid, &packets[p]);
+        rd_valid8(valid, &packets[p]);
+        struct RTCRay8 *r = (struct RTCRay8 *)&packets[p];
 #if RTC_VERSION_MAJOR >= 4
-        rtcOccluded8(valid, s, &r, &args);
+        rtcOccluded8(valid, s, r, &args);
 #else
-        rtcOccluded8(valid, s, &context, &r);
+        rtcOccluded8(valid, s, &context, r);
 #endif
-        /* Embree sets tfar = -inf on occluded active lanes; inactive lanes keep their input. */
-        for (int i = 0; i < 8; i++) occluded[8 * p + i] = valid[i] != 0 && r.tfar[i] < 0.0f;
     }
     RD_FLOAT_ENV_LEAVE;
 }

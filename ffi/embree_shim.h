@@ -28,25 +28,60 @@ typedef struct rd_scene_s rd_scene;
 #define RD_QUALITY_MEDIUM 1
 #define RD_QUALITY_HIGH 2
 
-/* A ray segment org + t*dir, t in [tnear, tfar]. 32 bytes, 16-byte aligned, in both Embree
- * majors. */
+/* The ray and hit structs are Embree's own layouts, field for field (RTCRay, RTCHit, RTCRayHit and
+ * their 8-wide forms; embree_shim.c checks every offset with _Static_assert), so the caller fills
+ * them once and the shim hands the pointer to Embree without copying. They carry one instance
+ * level (RTC_MAX_INSTANCE_LEVEL_COUNT == 1, asserted) and room for Embree 4's instPrimID, present
+ * when Embree is built with RTC_GEOMETRY_INSTANCE_ARRAY: so each struct is at least as large as
+ * Embree's in either major, with Embree's fields at Embree's offsets.
+ *
+ * Fields the caller must set for every query: org, tnear, dir, tfar (the segment
+ * org + t*dir, t in [tnear, tfar]); time = 0; mask = 0xFFFFFFFF (ray masks are compiled into
+ * Debian's Embree: a zero mask hits nothing); id = 0; flags = 0; for closest-hit queries
+ * hit.geom_id = hit.inst_id = RD_INVALID_ID. Embree writes only tfar and the hit fields. */
+
+/* RTCRay: 48 bytes, 16-byte aligned. */
 typedef struct __attribute__((aligned(16))) rd_ray {
-    float org[3];
-    float tnear;
-    float dir[3];
+    float org_x, org_y, org_z, tnear;
+    float dir_x, dir_y, dir_z, time;
     float tfar;
+    uint32_t mask, id, flags;
 } rd_ray;
 
-/* Closest hit: distance, barycentrics, Embree's unnormalised geometric normal, ids.
- * geom_id == RD_INVALID_ID means no hit. 32 bytes, 16-byte aligned. */
+/* RTCHit: Embree's unnormalised geometric normal, barycentrics, ids; geom_id == RD_INVALID_ID
+ * means no hit. inst_prim_id is Embree 4's instPrimID where it exists, unused padding
+ * otherwise. 48 bytes, 16-byte aligned. */
 typedef struct __attribute__((aligned(16))) rd_hit {
-    float ng[3];
-    float t;
-    float u;
-    float v;
-    uint32_t prim_id;
-    uint32_t geom_id;
+    float ng_x, ng_y, ng_z, u, v;
+    uint32_t prim_id, geom_id, inst_id, inst_prim_id;
 } rd_hit;
+
+/* RTCRayHit. After a hit, ray.tfar is the hit distance. */
+typedef struct rd_rayhit {
+    rd_ray ray;
+    rd_hit hit;
+} rd_rayhit;
+
+/* RTCRay8: eight rays in structure-of-arrays form, the layout Embree's 8-wide kernels read.
+ * A lane with tnear > tfar (or NaN) is inactive: not traced, left as it is. 32-byte aligned. */
+typedef struct __attribute__((aligned(32))) rd_ray8 {
+    float org_x[8], org_y[8], org_z[8], tnear[8];
+    float dir_x[8], dir_y[8], dir_z[8], time[8];
+    float tfar[8];
+    uint32_t mask[8], id[8], flags[8];
+} rd_ray8;
+
+/* RTCHit8 (inst_prim_id as in rd_hit). */
+typedef struct __attribute__((aligned(32))) rd_hit8 {
+    float ng_x[8], ng_y[8], ng_z[8], u[8], v[8];
+    uint32_t prim_id[8], geom_id[8], inst_id[8], inst_prim_id[8];
+} rd_hit8;
+
+/* RTCRayHit8. */
+typedef struct rd_rayhit8 {
+    rd_ray8 ray;
+    rd_hit8 hit;
+} rd_rayhit8;
 
 /* What the loaded Embree library was built with (rtcGetDeviceProperty). */
 typedef struct rd_device_properties {
@@ -91,49 +126,23 @@ int rd_scene_add_triangles(rd_device *device, rd_scene *scene, const float *posi
 /* Sets quality and the robust flag, then builds. Returns the RTCError code (0 on success). */
 int rd_scene_commit(rd_device *device, rd_scene *scene, int quality, bool robust);
 
-/* Closest hit of one ray; returns true and fills *hit on a hit, false (hit untouched) on a miss.
- * FTZ/DAZ are set for the query and the caller's MXCSR is restored afterwards. */
-bool rd_intersect1(rd_scene *scene, const rd_ray *ray, rd_hit *hit);
+/* Closest hit of one ray (rtcIntersect1 on `rayhit` itself): true on a hit, and then
+ * rayhit->ray.tfar and rayhit->hit are Embree's answer. FTZ/DAZ are set for the query and the
+ * caller's MXCSR is restored afterwards. */
+bool rd_intersect1(rd_scene *scene, rd_rayhit *rayhit);
 
-/* True when anything blocks the segment. Same float-environment handling as rd_intersect1. */
-bool rd_occluded1(rd_scene *scene, const rd_ray *ray);
+/* True when anything blocks the segment (rtcOccluded1; Embree sets ray->tfar = -inf then).
+ * Same float-environment handling as rd_intersect1. */
+bool rd_occluded1(rd_scene *scene, rd_ray *ray);
 
-/* Eight rays in structure-of-arrays form, the layout Embree's 8-wide kernels read; the caller
- * transposes while converting its own rays, so the shim only copies whole arrays. A lane with
- * tnear > tfar (or NaN) is inactive: not traced, reported as a miss / not occluded. */
-typedef struct __attribute__((aligned(32))) rd_ray8 {
-    float org_x[8];
-    float org_y[8];
-    float org_z[8];
-    float tnear[8];
-    float dir_x[8];
-    float dir_y[8];
-    float dir_z[8];
-    float tfar[8];
-} rd_ray8;
+/* Closest hits of `count` packets, in place (rtcIntersect8, lanes with tnear <= tfar active).
+ * `coherent` passes Embree's coherence hint. Float environment as in rd_intersect1, switched
+ * once per call. */
+void rd_intersect8(rd_scene *scene, rd_rayhit8 *packets, size_t count, bool coherent);
 
-/* Eight closest hits; geom_id[i] == RD_INVALID_ID for a miss or an inactive lane (the other
- * fields of such a lane are unspecified). */
-typedef struct __attribute__((aligned(32))) rd_hit8 {
-    float ng_x[8];
-    float ng_y[8];
-    float ng_z[8];
-    float t[8];
-    float u[8];
-    float v[8];
-    uint32_t prim_id[8];
-    uint32_t geom_id[8];
-} rd_hit8;
-
-/* Closest hits of `count` packets (rtcIntersect8). `coherent` passes Embree's coherence hint.
- * Float environment as in rd_intersect1, switched once per call. */
-void rd_intersect8(rd_scene *scene, const rd_ray8 *packets, rd_hit8 *hits, size_t count,
-                   bool coherent);
-
-/* Occlusion of `count` packets (rtcOccluded8): occluded[8*p + i] for lane i of packet p, false
- * for an inactive lane. */
-void rd_occluded8(rd_scene *scene, const rd_ray8 *packets, bool *occluded, size_t count,
-                  bool coherent);
+/* Occlusion of `count` packets, in place (rtcOccluded8): an active lane is occluded iff its
+ * tfar is -inf afterwards; inactive lanes are untouched. */
+void rd_occluded8(rd_scene *scene, rd_ray8 *packets, size_t count, bool coherent);
 
 #ifdef __cplusplus
 }

@@ -507,47 +507,49 @@ pub fn is_traceable(ray: &Ray) -> bool {
         & (ray.t_min <= ray.t_max)
 }
 
-/// The shim's ray for `ray`, or None for an untraceable ray (asserted against in debug builds).
-#[inline]
-fn shim_ray(ray: &Ray) -> Option<sys::rd_ray> {
+/// `is_traceable(ray)`, asserted in debug builds: callers above this module never hand over
+/// an untraceable ray on purpose, and release builds answer it as a miss.
+#[inline(always)]
+fn checked_traceable(ray: &Ray) -> bool {
     let ok = is_traceable(ray);
     debug_assert!(ok, "untraceable ray handed to Embree: {ray:?}");
-    ok.then(|| sys::rd_ray {
-        org: ray.origin.to_array(),
-        tnear: ray.t_min,
-        dir: ray.dir.to_array(),
-        tfar: ray.t_max,
-    })
+    ok
 }
 
-/// An inactive packet lane (the shim's convention: `tnear > tfar`).
-const INACTIVE_RAY: sys::rd_ray = sys::rd_ray {
-    org: [0.0; 3],
-    tnear: 1.0,
-    dir: [0.0, 0.0, 1.0],
-    tfar: 0.0,
-};
+/// Embree's ray (`RTCRay`, the shim's layout-identical `rd_ray`) for `ray`: written once here
+/// and handed to Embree by pointer. time 0, all-ones mask (a zero mask hits nothing), id and
+/// flags 0.
+#[inline(always)]
+fn embree_ray(ray: &Ray) -> sys::rd_ray {
+    sys::rd_ray {
+        org_x: ray.origin.x,
+        org_y: ray.origin.y,
+        org_z: ray.origin.z,
+        tnear: ray.t_min,
+        dir_x: ray.dir.x,
+        dir_y: ray.dir.y,
+        dir_z: ray.dir.z,
+        time: 0.0,
+        tfar: ray.t_max,
+        mask: u32::MAX,
+        id: 0,
+        flags: 0,
+    }
+}
 
+/// The hit record before a closest-hit query: no geometry, no instance (Embree writes it only
+/// on a hit).
 const NO_HIT: sys::rd_hit = sys::rd_hit {
-    ng: [0.0; 3],
-    t: 0.0,
+    ng_x: 0.0,
+    ng_y: 0.0,
+    ng_z: 0.0,
     u: 0.0,
     v: 0.0,
     prim_id: sys::RD_INVALID_ID,
     geom_id: sys::RD_INVALID_ID,
+    inst_id: sys::RD_INVALID_ID,
+    inst_prim_id: sys::RD_INVALID_ID,
 };
-
-#[inline]
-fn to_hit(h: &sys::rd_hit) -> Option<Hit> {
-    (h.geom_id != sys::RD_INVALID_ID).then(|| Hit {
-        t: h.t,
-        u: h.u,
-        v: h.v,
-        ng: Vec3::from_array(h.ng),
-        geom_id: h.geom_id,
-        prim_id: h.prim_id,
-    })
-}
 
 impl Accel {
     /// Number of meshes in the scene.
@@ -559,27 +561,38 @@ impl Accel {
     /// [`is_traceable`]) is a miss.
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
-        let r = shim_ray(ray)?;
-        let mut hit = NO_HIT;
-        // SAFETY: the scene is committed and live for `&self`; `r` and `hit` are valid,
-        // 16-byte-aligned (repr(align(16)) from the header) stack values.
-        let found = unsafe { sys::rd_intersect1(self.scene.0.as_ptr(), &r, &mut hit) };
-        if found {
-            to_hit(&hit)
-        } else {
-            None
+        if !checked_traceable(ray) {
+            return None;
         }
+        let mut rh = sys::rd_rayhit {
+            ray: embree_ray(ray),
+            hit: NO_HIT,
+        };
+        // SAFETY: the scene is committed and live for `&self`; `rh` is a valid stack value with
+        // `RTCRayHit`'s layout and alignment (checked by the shim's _Static_asserts), every
+        // input field set as the shim's header requires; Embree writes only inside it.
+        let found = unsafe { sys::rd_intersect1(self.scene.0.as_ptr(), &mut rh) };
+        found.then(|| Hit {
+            t: rh.ray.tfar,
+            u: rh.hit.u,
+            v: rh.hit.v,
+            ng: Vec3::new(rh.hit.ng_x, rh.hit.ng_y, rh.hit.ng_z),
+            geom_id: rh.hit.geom_id,
+            prim_id: rh.hit.prim_id,
+        })
     }
 
     /// Whether anything lies on the segment `t ∈ [t_min, t_max]`. An untraceable ray is not
     /// occluded.
     #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {
-        match shim_ray(ray) {
-            // SAFETY: the scene is committed and live for `&self`; `r` is a valid aligned value.
-            Some(r) => unsafe { sys::rd_occluded1(self.scene.0.as_ptr(), &r) },
-            None => false,
+        if !checked_traceable(ray) {
+            return false;
         }
+        let mut r = embree_ray(ray);
+        // SAFETY: the scene is committed and live for `&self`; `r` is a valid stack value with
+        // `RTCRay`'s layout and alignment, every field set; Embree writes only its `tfar`.
+        unsafe { sys::rd_occluded1(self.scene.0.as_ptr(), &mut r) }
     }
 
     /// `hits[i] = self.intersect(&rays[i])` for all i, traced as packets of 8.
@@ -592,31 +605,30 @@ impl Accel {
             hits.len(),
             "intersect_batch: one hit slot per ray"
         );
-        let mut packets = [INACTIVE_PACKET; PACKETS_PER_CALL];
-        let mut packet_hits = [NO_HIT8; PACKETS_PER_CALL];
+        let mut packets = [INACTIVE_RAYHIT8; PACKETS_PER_CALL];
         for (rays, hits) in rays.chunks(BATCH_CHUNK).zip(hits.chunks_mut(BATCH_CHUNK)) {
-            let count = pack_rays(rays, &mut packets);
-            // SAFETY: the scene is committed and live; `packets` and `packet_hits` hold at least
-            // `count` (≤ PACKETS_PER_CALL) 32-byte-aligned packets each, read / written by the
-            // shim only within [0, count).
+            let mut count = 0;
+            for (rays, p) in rays.chunks(8).zip(packets.iter_mut()) {
+                pack_rays(rays, &mut p.ray);
+                p.hit.geom_id = [sys::RD_INVALID_ID; 8];
+                p.hit.inst_id = [sys::RD_INVALID_ID; 8];
+                count += 1;
+            }
+            // SAFETY: the scene is committed and live; `packets` holds at least `count`
+            // (≤ PACKETS_PER_CALL) 32-byte-aligned `RTCRayHit8`s with every input field set,
+            // which Embree reads and writes only within [0, count).
             unsafe {
-                sys::rd_intersect8(
-                    self.scene.0.as_ptr(),
-                    packets.as_ptr(),
-                    packet_hits.as_mut_ptr(),
-                    count,
-                    false,
-                )
+                sys::rd_intersect8(self.scene.0.as_ptr(), packets.as_mut_ptr(), count, false)
             };
-            for (hits, p) in hits.chunks_mut(8).zip(&packet_hits) {
+            for (hits, p) in hits.chunks_mut(8).zip(&packets) {
                 for (l, h) in hits.iter_mut().enumerate() {
-                    *h = (p.geom_id[l] != sys::RD_INVALID_ID).then(|| Hit {
-                        t: p.t[l],
-                        u: p.u[l],
-                        v: p.v[l],
-                        ng: Vec3::new(p.ng_x[l], p.ng_y[l], p.ng_z[l]),
-                        geom_id: p.geom_id[l],
-                        prim_id: p.prim_id[l],
+                    *h = (p.hit.geom_id[l] != sys::RD_INVALID_ID).then(|| Hit {
+                        t: p.ray.tfar[l],
+                        u: p.hit.u[l],
+                        v: p.hit.v[l],
+                        ng: Vec3::new(p.hit.ng_x[l], p.hit.ng_y[l], p.hit.ng_z[l]),
+                        geom_id: p.hit.geom_id[l],
+                        prim_id: p.hit.prim_id[l],
                     });
                 }
             }
@@ -633,37 +645,39 @@ impl Accel {
             occluded.len(),
             "occluded_batch: one flag per ray"
         );
-        let mut packets = [INACTIVE_PACKET; PACKETS_PER_CALL];
-        let mut lanes = [false; BATCH_CHUNK];
+        let mut packets = [INACTIVE_RAY8; PACKETS_PER_CALL];
         for (rays, occluded) in rays
             .chunks(BATCH_CHUNK)
             .zip(occluded.chunks_mut(BATCH_CHUNK))
         {
-            let count = pack_rays(rays, &mut packets);
-            // SAFETY: the scene is committed and live; `packets` holds at least `count` aligned
-            // packets and `lanes` 8·count flags (C and Rust `bool` share size and the 0/1
-            // representation), written by the shim only within [0, 8·count).
-            unsafe {
-                sys::rd_occluded8(
-                    self.scene.0.as_ptr(),
-                    packets.as_ptr(),
-                    lanes.as_mut_ptr(),
-                    count,
-                    false,
-                )
-            };
-            occluded.copy_from_slice(&lanes[..occluded.len()]);
+            let mut count = 0;
+            for (rays, p) in rays.chunks(8).zip(packets.iter_mut()) {
+                pack_rays(rays, p);
+                count += 1;
+            }
+            // SAFETY: the scene is committed and live; `packets` holds at least `count`
+            // 32-byte-aligned `RTCRay8`s with every field set, which Embree reads and writes
+            // (tfar) only within [0, count).
+            unsafe { sys::rd_occluded8(self.scene.0.as_ptr(), packets.as_mut_ptr(), count, false) };
+            // Embree sets tfar = −∞ on occluded active lanes; an inactive lane keeps tfar = 0
+            // and a traceable ray has tfar ≥ 0, so `tfar < 0` is exactly "occluded".
+            for (occluded, p) in occluded.chunks_mut(8).zip(&packets) {
+                for (l, o) in occluded.iter_mut().enumerate() {
+                    *o = p.tfar[l] < 0.0;
+                }
+            }
         }
     }
 }
 
 /// Rays per call into the shim's packet functions: enough to amortise the call and the MXCSR
-/// switch, few enough for the packets to stay on the stack (2 × 8 KiB).
+/// switch, few enough for the packets to stay on the stack (32 × 672 B for closest hits).
 const PACKETS_PER_CALL: usize = 32;
 const BATCH_CHUNK: usize = 8 * PACKETS_PER_CALL;
 
-/// A packet whose lanes are all inactive (`tnear > tfar`), with finite contents.
-const INACTIVE_PACKET: sys::rd_ray8 = sys::rd_ray8 {
+/// A packet whose lanes are all inactive (`tnear > tfar`), with finite contents and the fixed
+/// fields (time, mask, id, flags) as in [`embree_ray`].
+const INACTIVE_RAY8: sys::rd_ray8 = sys::rd_ray8 {
     org_x: [0.0; 8],
     org_y: [0.0; 8],
     org_z: [0.0; 8],
@@ -671,42 +685,59 @@ const INACTIVE_PACKET: sys::rd_ray8 = sys::rd_ray8 {
     dir_x: [0.0; 8],
     dir_y: [0.0; 8],
     dir_z: [1.0; 8],
+    time: [0.0; 8],
     tfar: [0.0; 8],
+    mask: [u32::MAX; 8],
+    id: [0; 8],
+    flags: [0; 8],
 };
 
-const NO_HIT8: sys::rd_hit8 = sys::rd_hit8 {
-    ng_x: [0.0; 8],
-    ng_y: [0.0; 8],
-    ng_z: [0.0; 8],
-    t: [0.0; 8],
-    u: [0.0; 8],
-    v: [0.0; 8],
-    prim_id: [sys::RD_INVALID_ID; 8],
-    geom_id: [sys::RD_INVALID_ID; 8],
+const INACTIVE_RAYHIT8: sys::rd_rayhit8 = sys::rd_rayhit8 {
+    ray: INACTIVE_RAY8,
+    hit: sys::rd_hit8 {
+        ng_x: [0.0; 8],
+        ng_y: [0.0; 8],
+        ng_z: [0.0; 8],
+        u: [0.0; 8],
+        v: [0.0; 8],
+        prim_id: [sys::RD_INVALID_ID; 8],
+        geom_id: [sys::RD_INVALID_ID; 8],
+        inst_id: [sys::RD_INVALID_ID; 8],
+        inst_prim_id: [sys::RD_INVALID_ID; 8],
+    },
 };
 
-/// Transposes `rays` (at most `8·packets.len()`) into packets, untraceable rays and the unused
-/// tail lanes as inactive lanes; returns the number of packets used. Written packet by packet
-/// with fixed lane indices so the compiler unrolls it: on the 32-triangle Cornell box this
-/// conversion is a visible share of a batch's cost.
-fn pack_rays(rays: &[Ray], packets: &mut [sys::rd_ray8]) -> usize {
-    let mut count = 0;
-    for (chunk, p) in rays.chunks(8).zip(packets.iter_mut()) {
-        if chunk.len() < 8 {
-            *p = INACTIVE_PACKET;
+/// Transposes up to 8 rays into packet `p`, lane by lane; untraceable rays and the lanes past
+/// `rays.len()` become inactive. The fixed fields are rewritten too (4 vector stores), so the
+/// packet does not depend on Embree leaving them alone between calls.
+#[inline]
+fn pack_rays(rays: &[Ray], p: &mut sys::rd_ray8) {
+    for l in 0..8 {
+        match rays.get(l).filter(|r| checked_traceable(r)) {
+            Some(r) => {
+                p.org_x[l] = r.origin.x;
+                p.org_y[l] = r.origin.y;
+                p.org_z[l] = r.origin.z;
+                p.tnear[l] = r.t_min;
+                p.dir_x[l] = r.dir.x;
+                p.dir_y[l] = r.dir.y;
+                p.dir_z[l] = r.dir.z;
+                p.tfar[l] = r.t_max;
+            }
+            None => {
+                p.org_x[l] = 0.0;
+                p.org_y[l] = 0.0;
+                p.org_z[l] = 0.0;
+                p.tnear[l] = 1.0;
+                p.dir_x[l] = 0.0;
+                p.dir_y[l] = 0.0;
+                p.dir_z[l] = 1.0;
+                p.tfar[l] = 0.0;
+            }
         }
-        for (i, ray) in chunk.iter().enumerate() {
-            let r = shim_ray(ray).unwrap_or(INACTIVE_RAY);
-            p.org_x[i] = r.org[0];
-            p.org_y[i] = r.org[1];
-            p.org_z[i] = r.org[2];
-            p.tnear[i] = r.tnear;
-            p.dir_x[i] = r.dir[0];
-            p.dir_y[i] = r.dir[1];
-            p.dir_z[i] = r.dir[2];
-            p.tfar[i] = r.tfar;
-        }
-        count += 1;
     }
-    count
+    p.time = [0.0; 8];
+    p.mask = [u32::MAX; 8];
+    p.id = [0; 8];
+    p.flags = [0; 8];
 }
