@@ -240,11 +240,17 @@ int rd_scene_commit(rd_device *device, rd_scene *scene, int quality, bool robust
     return rd_last_error.code;
 }
 
-/* --- Float environment. Embree asks for flush-to-zero and denormals-are-zero on every thread
- * that traces. We set them around each query and restore the caller's MXCSR, so Rust code never
- * runs in a changed float environment (which Rust treats as undefined behaviour). The write is
- * skipped when the bits are already set (e.g. on TBB threads). RD_KEEP_MXCSR (a -D flag) turns
- * the switch off, only to measure its cost. */
+/* --- Float environment. Embree recommends flush-to-zero and denormals-are-zero on every thread
+ * that traces, for speed (denormal operands take slow microcode paths); results differ only where
+ * denormals occur. Changing MXCSR under Rust code is undefined behaviour, so the shim never leaves it changed:
+ * packet calls save MXCSR, set FTZ/DAZ and restore it (once per call of up to 256 rays; the write
+ * is skipped when the bits are already set). Single-ray calls leave MXCSR as it is: the two
+ * MXCSR writes cost 4-5 % of the cheapest query (Cornell box, measured in benches/rays.rs against
+ * the raw-C baseline), more than denormals can cost on sane scenes: Embree's triangle tests take
+ * products of at most three coordinate differences, so they produce denormals only for
+ * coordinates below about 1e-13, and an occasional denormal input costs one slow path, not 4 %.
+ * -DRD_FTZ_DAZ_SINGLE switches single rays too; -DRD_KEEP_MXCSR switches nothing (both through
+ * CFLAGS, only to re-measure). */
 #if RD_HAVE_MXCSR && !defined(RD_KEEP_MXCSR)
 #define RD_FTZ_DAZ 0x8040u
 #define RD_FLOAT_ENV_ENTER                                   \
@@ -257,6 +263,13 @@ int rd_scene_commit(rd_device *device, rd_scene *scene, int quality, bool robust
 #define RD_FLOAT_ENV_ENTER ((void)0)
 #define RD_FLOAT_ENV_LEAVE ((void)0)
 #endif
+#ifdef RD_FTZ_DAZ_SINGLE
+#define RD_SINGLE_ENV_ENTER RD_FLOAT_ENV_ENTER
+#define RD_SINGLE_ENV_LEAVE RD_FLOAT_ENV_LEAVE
+#else
+#define RD_SINGLE_ENV_ENTER ((void)0)
+#define RD_SINGLE_ENV_LEAVE ((void)0)
+#endif
 
 /* --- Queries. The caller's structs are Embree's (see the layout checks above): no copies. */
 #if RTC_VERSION_MAJOR >= 4
@@ -268,7 +281,7 @@ int rd_scene_commit(rd_device *device, rd_scene *scene, int quality, bool robust
 
 bool rd_intersect1(rd_scene *scene, rd_rayhit *rayhit) {
     struct RTCRayHit *rh = (struct RTCRayHit *)rayhit;
-    RD_FLOAT_ENV_ENTER;
+    RD_SINGLE_ENV_ENTER;
 #if RTC_VERSION_MAJOR >= 4
     struct RTCIntersectArguments args;
     rtcInitIntersectArguments(&args);
@@ -278,13 +291,13 @@ bool rd_intersect1(rd_scene *scene, rd_rayhit *rayhit) {
     rtcInitIntersectContext(&context);
     rtcIntersect1((RTCScene)scene, &context, rh);
 #endif
-    RD_FLOAT_ENV_LEAVE;
+    RD_SINGLE_ENV_LEAVE;
     return rh->hit.geomID != RTC_INVALID_GEOMETRY_ID;
 }
 
 bool rd_occluded1(rd_scene *scene, rd_ray *ray) {
     struct RTCRay *r = (struct RTCRay *)ray;
-    RD_FLOAT_ENV_ENTER;
+    RD_SINGLE_ENV_ENTER;
 #if RTC_VERSION_MAJOR >= 4
     struct RTCOccludedArguments args;
     rtcInitOccludedArguments(&args);
@@ -294,7 +307,7 @@ bool rd_occluded1(rd_scene *scene, rd_ray *ray) {
     rtcInitIntersectContext(&context);
     rtcOccluded1((RTCScene)scene, &context, r);
 #endif
-    RD_FLOAT_ENV_LEAVE;
+    RD_SINGLE_ENV_LEAVE;
     /* Embree marks an occluded ray by tfar = -inf. */
     return r->tfar < 0.0f;
 }

@@ -127,17 +127,17 @@ int rd_scene_add_triangles(rd_device *device, rd_scene *scene, const float *posi
 int rd_scene_commit(rd_device *device, rd_scene *scene, int quality, bool robust);
 
 /* Closest hit of one ray (rtcIntersect1 on `rayhit` itself): true on a hit, and then
- * rayhit->ray.tfar and rayhit->hit are Embree's answer. FTZ/DAZ are set for the query and the
- * caller's MXCSR is restored afterwards. */
+ * rayhit->ray.tfar and rayhit->hit are Embree's answer. Runs in the caller's float environment
+ * (MXCSR untouched: see embree_shim.c for why and for -DRD_FTZ_DAZ_SINGLE). */
 bool rd_intersect1(rd_scene *scene, rd_rayhit *rayhit);
 
 /* True when anything blocks the segment (rtcOccluded1; Embree sets ray->tfar = -inf then).
- * Same float-environment handling as rd_intersect1. */
+ * Float environment as in rd_intersect1. */
 bool rd_occluded1(rd_scene *scene, rd_ray *ray);
 
 /* Closest hits of `count` packets, in place (rtcIntersect8, lanes with tnear <= tfar active).
- * `coherent` passes Embree's coherence hint. Float environment as in rd_intersect1, switched
- * once per call. */
+ * `coherent` passes Embree's coherence hint. FTZ/DAZ are set for the call and the caller's MXCSR
+ * is restored before returning. */
 void rd_intersect8(rd_scene *scene, rd_rayhit8 *packets, size_t count, bool coherent);
 
 /* Occlusion of `count` packets, in place (rtcOccluded8): an active lane is occluded iff its

@@ -497,12 +497,14 @@ impl std::fmt::Debug for Accel {
 /// Whether Embree may be given `ray`: finite origin and direction, a non-zero direction and
 /// `0 ≤ t_min ≤ t_max` (`t_max` may be +∞). Embree does not check (its invalid-ray filter is
 /// compiled out in Debian's build) and would return garbage.
-#[inline]
+#[inline(always)]
 pub fn is_traceable(ray: &Ray) -> bool {
-    // Non-short-circuit `&`: one branch instead of six on the per-ray path.
-    ray.origin.is_finite()
-        & ray.dir.is_finite()
-        & (ray.dir != Vec3::ZERO)
+    // Non-short-circuit `&` throughout (glam's `is_finite` and `!=` short-circuit): no branch
+    // on the per-ray path, and over a packet's lanes the compiler turns it into vector code.
+    let finite = |v: Vec3| v.x.is_finite() & v.y.is_finite() & v.z.is_finite();
+    finite(ray.origin)
+        & finite(ray.dir)
+        & ((ray.dir.x != 0.0) | (ray.dir.y != 0.0) | (ray.dir.z != 0.0))
         & (ray.t_min >= 0.0)
         & (ray.t_min <= ray.t_max)
 }
@@ -621,15 +623,11 @@ impl Accel {
                 sys::rd_intersect8(self.scene.0.as_ptr(), packets.as_mut_ptr(), count, false)
             };
             for (hits, p) in hits.chunks_mut(8).zip(&packets) {
-                for (l, h) in hits.iter_mut().enumerate() {
-                    *h = (p.hit.geom_id[l] != sys::RD_INVALID_ID).then(|| Hit {
-                        t: p.ray.tfar[l],
-                        u: p.hit.u[l],
-                        v: p.hit.v[l],
-                        ng: Vec3::new(p.hit.ng_x[l], p.hit.ng_y[l], p.hit.ng_z[l]),
-                        geom_id: p.hit.geom_id[l],
-                        prim_id: p.hit.prim_id[l],
-                    });
+                // A full packet has a fixed trip count: unrolled, no bounds checks.
+                if let Some(full) = hits.first_chunk_mut::<8>() {
+                    unpack_hits(p, full);
+                } else {
+                    unpack_hits(p, hits);
                 }
             }
         }
@@ -670,6 +668,24 @@ impl Accel {
     }
 }
 
+/// The closest hits of packet `p`'s first `hits.len()` (≤ 8) lanes. Every lane's fields are
+/// read (all are initialised) and `then_some` picks the variant, so the compiler can select
+/// instead of branching: incoherent rays hit and miss unpredictably.
+#[inline(always)]
+fn unpack_hits(p: &sys::rd_rayhit8, hits: &mut [Option<Hit>]) {
+    for (l, h) in hits.iter_mut().enumerate().take(8) {
+        let hit = Hit {
+            t: p.ray.tfar[l],
+            u: p.hit.u[l],
+            v: p.hit.v[l],
+            ng: Vec3::new(p.hit.ng_x[l], p.hit.ng_y[l], p.hit.ng_z[l]),
+            geom_id: p.hit.geom_id[l],
+            prim_id: p.hit.prim_id[l],
+        };
+        *h = (hit.geom_id != sys::RD_INVALID_ID).then_some(hit);
+    }
+}
+
 /// Rays per call into the shim's packet functions: enough to amortise the call and the MXCSR
 /// switch, few enough for the packets to stay on the stack (32 × 672 B for closest hits).
 const PACKETS_PER_CALL: usize = 32;
@@ -707,24 +723,51 @@ const INACTIVE_RAYHIT8: sys::rd_rayhit8 = sys::rd_rayhit8 {
     },
 };
 
-/// Transposes up to 8 rays into packet `p`, lane by lane; untraceable rays and the lanes past
-/// `rays.len()` become inactive. The fixed fields are rewritten too (4 vector stores), so the
-/// packet does not depend on Embree leaving them alone between calls.
+/// The ray an unused lane carries: inactive (`tnear > tfar`), finite.
+const INACTIVE_LANE: Ray = Ray {
+    origin: Vec3::ZERO,
+    dir: Vec3::Z,
+    t_min: 1.0,
+    t_max: 0.0,
+};
+
+/// Transposes up to 8 rays into packet `p`; lanes past `rays.len()` and untraceable rays become
+/// inactive lanes with finite contents. Branch-free in the common case: each lane is copied and
+/// checked ([`is_traceable`] on the source ray, not read back from the packet, which would stall
+/// on store forwarding), and only a packet with an untraceable ray takes the fix-up loop. The
+/// fixed fields are rewritten too (4 vector stores), so the packet does not depend on Embree
+/// leaving them alone between calls.
 #[inline]
 fn pack_rays(rays: &[Ray], p: &mut sys::rd_ray8) {
-    for l in 0..8 {
-        match rays.get(l).filter(|r| checked_traceable(r)) {
-            Some(r) => {
-                p.org_x[l] = r.origin.x;
-                p.org_y[l] = r.origin.y;
-                p.org_z[l] = r.origin.z;
-                p.tnear[l] = r.t_min;
-                p.dir_x[l] = r.dir.x;
-                p.dir_y[l] = r.dir.y;
-                p.dir_z[l] = r.dir.z;
-                p.tfar[l] = r.t_max;
-            }
-            None => {
+    /// Copies the lanes; returns whether the first `n` are all traceable.
+    #[inline(always)]
+    fn transpose<'a>(rays: impl Iterator<Item = &'a Ray>, n: usize, p: &mut sys::rd_ray8) -> bool {
+        let mut all_traceable = true;
+        for (l, r) in rays.enumerate().take(8) {
+            p.org_x[l] = r.origin.x;
+            p.org_y[l] = r.origin.y;
+            p.org_z[l] = r.origin.z;
+            p.tnear[l] = r.t_min;
+            p.dir_x[l] = r.dir.x;
+            p.dir_y[l] = r.dir.y;
+            p.dir_z[l] = r.dir.z;
+            p.tfar[l] = r.t_max;
+            all_traceable &= is_traceable(r) | (l >= n);
+        }
+        all_traceable
+    }
+    let all_traceable = match <&[Ray; 8]>::try_from(rays) {
+        Ok(full) => transpose(full.iter(), 8, p),
+        Err(_) => transpose(
+            rays.iter().chain(std::iter::repeat(&INACTIVE_LANE)),
+            rays.len(),
+            p,
+        ),
+    };
+    if !all_traceable {
+        // Rare (a caller bug in debug builds): the lane-by-lane fix-up may branch.
+        for l in 0..rays.len().min(8) {
+            if !checked_traceable(&rays[l]) {
                 p.org_x[l] = 0.0;
                 p.org_y[l] = 0.0;
                 p.org_z[l] = 0.0;
