@@ -24,12 +24,13 @@
 //! time counts only the time our threads ran). Then robust mode and build quality are compared.
 //! Arguments (after `--`) pick sections: `cornell`, `big`, `robust`, `build` (default: all).
 
+use std::cell::RefCell;
 use std::time::Instant;
 
 use glam::{Vec2, Vec3};
 use radiant::camera::{Camera, CameraDesc};
 use radiant::embree::baseline::{RawQuery, RawRays};
-use radiant::embree::{Accel, BuildOptions, BuildQuality, Device, SceneBuilder};
+use radiant::embree::{Accel, BuildOptions, BuildQuality, Device, Hit, SceneBuilder};
 use radiant::geometry::{Frame, Ray};
 use radiant::sampling::warp::{square_to_cosine_hemisphere, square_to_uniform_triangle};
 use radiant::sampling::{Distribution1D, Sampler, SamplerKind};
@@ -372,36 +373,39 @@ const TASK_RAYS: usize = 4096;
 
 /// Traces `rays` once on `pool`; returns the number of hits (so the work cannot be elided).
 fn trace(pool: &rayon::ThreadPool, accel: &Accel, rays: &RaySet, q: Query, mode: Mode) -> usize {
+    thread_local! {
+        // One output buffer per worker thread, allocated once: a buffer per rayon job would put
+        // malloc (above 128 KiB, mmap and page faults) into the measurement.
+        static BUFFERS: RefCell<(Vec<Option<Hit>>, Vec<bool>)> =
+            RefCell::new((vec![None; TASK_RAYS], vec![false; TASK_RAYS]));
+    }
+    let chunks: Vec<&[Ray]> = rays.rays.chunks(TASK_RAYS).collect();
+    // All repeats in one parallel loop over (repeat, chunk) tasks, as the raw-C baseline hands
+    // them out: no join between repeats where one thread would wait for the other.
     pool.install(|| {
-        (0..rays.repeat)
-            .map(|_| {
-                rays.rays
-                    .par_chunks(TASK_RAYS)
-                    // One output buffer per task, reused: a fresh Vec per chunk would put malloc
-                    // (and, above 128 KiB, mmap and page faults) into the measurement.
-                    .map_init(
-                        || (vec![None; TASK_RAYS], vec![false; TASK_RAYS]),
-                        |(hits, occ), chunk| match (q, mode) {
-                            (Query::Intersect, Mode::Single) => chunk
-                                .iter()
-                                .filter(|r| accel.intersect(r).is_some())
-                                .count(),
-                            (Query::Occluded, Mode::Single) => {
-                                chunk.iter().filter(|r| accel.occluded(r)).count()
-                            }
-                            (Query::Intersect, Mode::Batch) => {
-                                let hits = &mut hits[..chunk.len()];
-                                accel.intersect_batch(chunk, hits);
-                                hits.iter().filter(|h| h.is_some()).count()
-                            }
-                            (Query::Occluded, Mode::Batch) => {
-                                let occ = &mut occ[..chunk.len()];
-                                accel.occluded_batch(chunk, occ);
-                                occ.iter().filter(|&&o| o).count()
-                            }
-                        },
-                    )
-                    .sum::<usize>()
+        (0..rays.repeat * chunks.len())
+            .into_par_iter()
+            .map(|task| {
+                let chunk = chunks[task % chunks.len()];
+                BUFFERS.with_borrow_mut(|(hits, occ)| match (q, mode) {
+                    (Query::Intersect, Mode::Single) => chunk
+                        .iter()
+                        .filter(|r| accel.intersect(r).is_some())
+                        .count(),
+                    (Query::Occluded, Mode::Single) => {
+                        chunk.iter().filter(|r| accel.occluded(r)).count()
+                    }
+                    (Query::Intersect, Mode::Batch) => {
+                        let hits = &mut hits[..chunk.len()];
+                        accel.intersect_batch(chunk, hits);
+                        hits.iter().filter(|h| h.is_some()).count()
+                    }
+                    (Query::Occluded, Mode::Batch) => {
+                        let occ = &mut occ[..chunk.len()];
+                        accel.occluded_batch(chunk, occ);
+                        occ.iter().filter(|&&o| o).count()
+                    }
+                })
             })
             .sum()
     })

@@ -18,18 +18,24 @@
 //!   `t_min < 0` or `t_min > t_max`) is never handed to Embree but answered as a miss.
 //!
 //! # Decisions
-//! - **Float environment.** Embree asks for flush-to-zero and denormals-are-zero (MXCSR) on every
-//!   tracing thread. The shim saves MXCSR, sets FTZ/DAZ and restores it around each query or
-//!   batch (option (a) of `notes/embree.md` §4), so Rust code always runs in the default float
-//!   environment (changing MXCSR under Rust is undefined behaviour) and rayon workers need no
-//!   start handler. Measured on the cheapest query there is (single camera rays into the
-//!   32-triangle Cornell box, 8.4M rays, C driver, 10 alternating runs, task-clock): 1.7 % (best
-//!   run) to 3.2 % (median), about 1.2 ns per query, against FTZ/DAZ set once per thread; a batch
-//!   pays it once per 256 rays. Under the 3 % budget, so (a) it is.
-//! - **Overhead against raw C** (same scene, same camera rays, in cache): the shim costs about
-//!   10 % on single Cornell rays (the copies into `RTCRayHit`), the Rust side about 4 % more
-//!   (validation, conversion); batches lose about 10 % in all. That is roughly 10 ns per ray,
-//!   under 3 % on the million-triangle scene, where traversal dominates.
+//! - **No copies at the boundary.** The shim's ray and hit structs are Embree's own layouts
+//!   (`RTCRay`, `RTCRayHit`, `RTCRay8`, `RTCRayHit8`, every offset checked by `_Static_assert`),
+//!   so a [`Ray`] is converted once, here, straight into what Embree reads, and the shim passes
+//!   the pointer through. Copying through version-neutral structs in C cost about 10 % on single
+//!   Cornell rays.
+//! - **Float environment.** Embree recommends flush-to-zero and denormals-are-zero (MXCSR) on
+//!   every tracing thread, for speed. Changing MXCSR under Rust code is undefined behaviour, so
+//!   the shim never leaves it changed: packet calls save it, set FTZ/DAZ and restore it, once per
+//!   call of up to 256 rays. Single-ray calls leave it alone: the two MXCSR writes cost more
+//!   than the ray itself can lose to denormals (measured against the raw-C baseline, see
+//!   `ffi/README.md`), and Embree's results differ only where denormals occur, which needs
+//!   coordinates below about 1e-13.
+//! - **Overhead against raw C** (`benches/rays.rs`: the same committed scene and the same rays
+//!   traced by plain C in the same process, FTZ/DAZ set once per thread): the wrapper keeps
+//!   93–100 % of raw Embree's rays per CPU-second on the 32-triangle Cornell box, where a query
+//!   costs 25–80 ns, and 95–100 % on the million-triangle scene (table in `ffi/README.md`).
+//!   What is left is validation ([`is_traceable`] on every ray), the transposition into packets
+//!   and the `Option<Hit>` per ray, 1–3 ns each.
 //! - **Batches** ([`Accel::intersect_batch`], [`Accel::occluded_batch`]) are traced as packets of
 //!   8 (`rtcIntersect8`/`rtcOccluded8`, native on AVX2 and present in Embree 3 and 4; streams
 //!   exist only in Embree 3). Packets win most on coherent rays (VPL gather, camera rays).
@@ -765,19 +771,19 @@ fn pack_rays(rays: &[Ray], p: &mut sys::rd_ray8) {
         ),
     };
     if !all_traceable {
-        // Rare (a caller bug in debug builds): the lane-by-lane fix-up may branch.
-        for l in 0..rays.len().min(8) {
-            if !checked_traceable(&rays[l]) {
-                p.org_x[l] = 0.0;
-                p.org_y[l] = 0.0;
-                p.org_z[l] = 0.0;
-                p.tnear[l] = 1.0;
-                p.dir_x[l] = 0.0;
-                p.dir_y[l] = 0.0;
-                p.dir_z[l] = 1.0;
-                p.tfar[l] = 0.0;
-            }
-        }
+        // Rare (and a caller bug, asserted in debug builds): transpose again, untraceable rays
+        // replaced by inactive lanes.
+        let lanes = rays
+            .iter()
+            .map(|r| {
+                if checked_traceable(r) {
+                    r
+                } else {
+                    &INACTIVE_LANE
+                }
+            })
+            .chain(std::iter::repeat(&INACTIVE_LANE));
+        transpose(lanes, 0, p);
     }
     p.time = [0.0; 8];
     p.mask = [u32::MAX; 8];

@@ -380,3 +380,36 @@ fn raw_c_baseline_rejects_what_it_cannot_trace() {
         .trace_raw_c(&empty, 1, 4, RawQuery::Occluded1, 1)
         .is_err());
 }
+
+#[test]
+fn untraceable_lanes_do_not_disturb_their_packet() {
+    let accel = one_triangle();
+    let good = Ray::new(Vec3::new(0.25, 0.25, 0.0), Vec3::Z);
+    let bad = [
+        Ray::new(Vec3::new(f32::NAN, 0.25, 0.0), Vec3::Z),
+        Ray::new(
+            Vec3::new(0.25, 0.25, 0.0),
+            Vec3::new(0.0, f32::INFINITY, 1.0),
+        ),
+        Ray {
+            t_min: -1.0,
+            ..good
+        },
+    ];
+    // 13 rays: a full packet and a partial one, bad rays at lanes 1, 4, 7 and 10.
+    let rays: Vec<Ray> = (0..13)
+        .map(|i| if i % 3 == 1 { bad[i / 3 % 3] } else { good })
+        .collect();
+    let mut hits = vec![None; rays.len()];
+    let mut occ = vec![false; rays.len()];
+    accel.intersect_batch(&rays, &mut hits);
+    accel.occluded_batch(&rays, &mut occ);
+    for (i, (h, o)) in hits.iter().zip(&occ).enumerate() {
+        let traceable = i % 3 != 1;
+        assert_eq!(h.is_some(), traceable, "ray {i}");
+        assert_eq!(*o, traceable, "ray {i}");
+        if let Some(h) = h {
+            assert!((h.t - 3.0).abs() < 1e-5, "ray {i}: t = {}", h.t);
+        }
+    }
+}
