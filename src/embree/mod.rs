@@ -31,11 +31,11 @@
 //!   `ffi/README.md`), and Embree's results differ only where denormals occur, which needs
 //!   coordinates below about 1e-13.
 //! - **Overhead against raw C** (`benches/rays.rs`: the same committed scene and the same rays
-//!   traced by plain C in the same process, FTZ/DAZ set once per thread): the wrapper keeps
-//!   93–100 % of raw Embree's rays per CPU-second on the 32-triangle Cornell box, where a query
-//!   costs 25–80 ns, and 95–100 % on the million-triangle scene (table in `ffi/README.md`).
-//!   What is left is validation ([`is_traceable`] on every ray), the transposition into packets
-//!   and the `Option<Hit>` per ray, 1–3 ns each.
+//!   traced by plain C in the same process, FTZ/DAZ set once per thread): the wrapper keeps at
+//!   least 94 % of raw Embree's rays per CPU-second on the 32-triangle Cornell box, where a query
+//!   costs 23–80 ns, and at least 97 % on the million-triangle scene, 1 and 2 threads (table in
+//!   `ffi/README.md`). What is left is validation ([`is_traceable`] on every ray), the
+//!   transposition into packets and the `Option<Hit>` per ray: together 1–3 ns per ray.
 //! - **Batches** ([`Accel::intersect_batch`], [`Accel::occluded_batch`]) are traced as packets of
 //!   8 (`rtcIntersect8`/`rtcOccluded8`, native on AVX2 and present in Embree 3 and 4; streams
 //!   exist only in Embree 3). Packets win most on coherent rays (VPL gather, camera rays).
@@ -280,12 +280,13 @@ pub struct BuildOptions {
 }
 
 impl Default for BuildOptions {
-    /// Robust on, quality high. Robust mode cost 14–31 % of the ray rate on the Cornell box and
-    /// 5–34 % on the million-triangle scene (`benches/rays.rs`, 1 thread), but without it rays
-    /// slip through shared edges, and instant radiosity's shadow rays end exactly on surfaces,
-    /// so leaks would show as light bleeding. In Embree 3 robust mode also turns off spatial
-    /// splits, so "high" then builds in about half the time of high without robust (1.0 s vs
-    /// 1.9 s for 1M triangles on 2 threads; medium: 0.8 s).
+    /// Robust on, quality high. Robust mode cost 22–28 % of the ray rate on the Cornell box and
+    /// 7–27 % on the million-triangle scene (`benches/rays.rs`, 1 thread, rays per CPU-second),
+    /// but without it rays slip through shared edges, and instant radiosity's shadow rays end
+    /// exactly on surfaces, so leaks would show as light bleeding. In Embree 3 robust mode also
+    /// turns off spatial splits, so "high" then builds as fast as "medium" (0.39 s vs 1.38 s for
+    /// high without robust, 1M triangles on 2 threads, on a loaded machine; earlier runs: 1.0 s
+    /// vs 1.9 s).
     fn default() -> Self {
         BuildOptions {
             robust: true,
