@@ -331,3 +331,85 @@ fn every_build_option_gives_the_same_answers() {
         }
     }
 }
+
+#[test]
+fn raw_c_baseline_counts_the_wrappers_hits() {
+    use super::baseline::{RawQuery, RawRays};
+    let accel = small_mesh();
+    // 3001 rays in tasks of 1000: a partial last task and a partial last packet.
+    let rays = random_rays(3001, 13);
+    let hits = rays.iter().filter(|r| accel.intersect(r).is_some()).count() as u64;
+    let occluded = rays.iter().filter(|r| accel.occluded(r)).count() as u64;
+    let raw = RawRays::new(&rays).unwrap();
+    assert_eq!(raw.len(), rays.len());
+    for (query, expected) in [
+        (RawQuery::Intersect1, hits),
+        (RawQuery::Occluded1, occluded),
+        (RawQuery::Intersect8, hits),
+        (RawQuery::Occluded8, occluded),
+    ] {
+        for threads in [1, 2] {
+            let run = accel.trace_raw_c(&raw, 3, 1000, query, threads).unwrap();
+            assert_eq!(run.hits, 3 * expected, "{query:?}, {threads} threads");
+            assert!(run.wall_seconds >= 0.0 && run.cpu_seconds >= 0.0);
+        }
+    }
+    assert!(hits > 100 && hits < rays.len() as u64);
+}
+
+#[test]
+fn raw_c_baseline_rejects_what_it_cannot_trace() {
+    use super::baseline::{RawQuery, RawRays};
+    let accel = small_mesh();
+    let bad = Ray {
+        origin: Vec3::ZERO,
+        dir: Vec3::ZERO,
+        t_min: 0.0,
+        t_max: 1.0,
+    };
+    assert!(RawRays::new(&[bad]).is_err());
+    let raw = RawRays::new(&random_rays(10, 1)).unwrap();
+    assert!(accel
+        .trace_raw_c(&raw, 1, 0, RawQuery::Occluded1, 1)
+        .is_err());
+    assert!(accel
+        .trace_raw_c(&raw, 1, 4, RawQuery::Occluded1, 0)
+        .is_err());
+    let empty = RawRays::new(&[]).unwrap();
+    assert!(accel
+        .trace_raw_c(&empty, 1, 4, RawQuery::Occluded1, 1)
+        .is_err());
+}
+
+#[test]
+fn untraceable_lanes_do_not_disturb_their_packet() {
+    let accel = one_triangle();
+    let good = Ray::new(Vec3::new(0.25, 0.25, 0.0), Vec3::Z);
+    let bad = [
+        Ray::new(Vec3::new(f32::NAN, 0.25, 0.0), Vec3::Z),
+        Ray::new(
+            Vec3::new(0.25, 0.25, 0.0),
+            Vec3::new(0.0, f32::INFINITY, 1.0),
+        ),
+        Ray {
+            t_min: -1.0,
+            ..good
+        },
+    ];
+    // 13 rays: a full packet and a partial one, bad rays at lanes 1, 4, 7 and 10.
+    let rays: Vec<Ray> = (0..13)
+        .map(|i| if i % 3 == 1 { bad[i / 3 % 3] } else { good })
+        .collect();
+    let mut hits = vec![None; rays.len()];
+    let mut occ = vec![false; rays.len()];
+    accel.intersect_batch(&rays, &mut hits);
+    accel.occluded_batch(&rays, &mut occ);
+    for (i, (h, o)) in hits.iter().zip(&occ).enumerate() {
+        let traceable = i % 3 != 1;
+        assert_eq!(h.is_some(), traceable, "ray {i}");
+        assert_eq!(*o, traceable, "ray {i}");
+        if let Some(h) = h {
+            assert!((h.t - 3.0).abs() < 1e-5, "ray {i}: t = {}", h.t);
+        }
+    }
+}
