@@ -23,13 +23,20 @@ fn main() -> radiant::Result<()> {
                 ..Default::default()
             };
             // Median of three runs.
-            let mut runs: Vec<_> = (0..3).map(|_| render(&scene, &settings, &mut Silent)).collect::<Result<_, _>>()?;
+            let mut runs: Vec<_> = (0..3)
+                .map(|_| render(&scene, &settings, &mut Silent))
+                .collect::<Result<_, _>>()?;
             runs.sort_by(|a, b| a.stats.seconds.total_cmp(&b.stats.seconds));
             let s = &runs[1].stats;
             let vpls_per_pass = {
                 let sampler = radiant::sampling::Sampler::new(SamplerKind::Sobol, 0, (size, size));
                 let camera = radiant::camera::Camera::new(scene.camera(), size, size)?;
-                let ir = radiant::integrator::Integrator::new(IntegratorKind::Ir, None, &Default::default(), &scene)?;
+                let ir = radiant::integrator::Integrator::new(
+                    IntegratorKind::Ir,
+                    None,
+                    &Default::default(),
+                    &scene,
+                )?;
                 match ir.prepare_pass(&scene, &sampler, &camera, 0) {
                     radiant::integrator::PassData::Vpl(v) => v.vpls.len(),
                     _ => 0,

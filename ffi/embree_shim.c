@@ -244,12 +244,11 @@ int rd_scene_commit(rd_device *device, rd_scene *scene, int quality, bool robust
  * that traces, for speed (denormal operands take slow microcode paths); results differ only where
  * denormals occur. Changing MXCSR under Rust code is undefined behaviour, so the shim never leaves it changed:
  * packet calls save MXCSR, set FTZ/DAZ and restore it (once per call of up to 256 rays; the write
- * is skipped when the bits are already set). Single-ray calls leave MXCSR as it is: the two
- * MXCSR writes cost 4-5 % of the cheapest query (Cornell box, measured in benches/rays.rs against
- * the raw-C baseline), more than denormals can cost on sane scenes: Embree's triangle tests take
- * products of at most three coordinate differences, so they produce denormals only for
- * coordinates below about 1e-13, and an occasional denormal input costs one slow path, not 4 %.
- * -DRD_FTZ_DAZ_SINGLE switches single rays too; -DRD_KEEP_MXCSR switches nothing (both through
+ * is skipped when the bits are already set), and so do single-ray calls, as Embree recommends for
+ * every tracing thread. For single rays the two MXCSR writes cost 4-5 % of the cheapest query
+ * (Cornell box, 1 thread, benches/rays.rs against the raw-C baseline, which sets FTZ/DAZ once per
+ * thread); on real workloads shading dominates and the cost vanishes. -DRD_NO_FTZ_DAZ_SINGLE
+ * leaves single rays alone and -DRD_KEEP_MXCSR switches nothing (both through
  * CFLAGS, only to re-measure). */
 #if RD_HAVE_MXCSR && !defined(RD_KEEP_MXCSR)
 #define RD_FTZ_DAZ 0x8040u
@@ -263,7 +262,7 @@ int rd_scene_commit(rd_device *device, rd_scene *scene, int quality, bool robust
 #define RD_FLOAT_ENV_ENTER ((void)0)
 #define RD_FLOAT_ENV_LEAVE ((void)0)
 #endif
-#ifdef RD_FTZ_DAZ_SINGLE
+#ifndef RD_NO_FTZ_DAZ_SINGLE
 #define RD_SINGLE_ENV_ENTER RD_FLOAT_ENV_ENTER
 #define RD_SINGLE_ENV_LEAVE RD_FLOAT_ENV_LEAVE
 #else

@@ -98,7 +98,7 @@ fn bounding_darkens_creases_and_residual_rays_restore_them() {
                 masked_mean(
                     &measure(
                         &scene,
-                        &settings(kind, SamplerKind::Random, 10, 100 + seed, 64),
+                        &settings(kind, SamplerKind::Random, 16, 100 + seed, 64),
                     )
                     .image,
                     &mask,
@@ -114,9 +114,10 @@ fn bounding_darkens_creases_and_residual_rays_restore_them() {
         "creases ({count} px): reference {truth:?}, ir-clamped {clamped:?} ± {clamped_se:?} ({missing:?} % missing), ir {compensated:?} ± {compensated_se:?}"
     );
     for c in 0..3 {
-        // Clamped is darker by much more than its noise, and by at least 5 %.
+        // Clamped is darker by much more than its noise (t with 5 degrees of freedom: 4.5 is
+        // p < 0.01 one-sided), and by at least 5 %.
         assert!(
-            truth[c] - clamped[c] > 6.0 * clamped_se[c] && missing[c] > 5.0,
+            truth[c] - clamped[c] > 4.5 * clamped_se[c] && missing[c] > 5.0,
             "channel {c}: {missing:?} %"
         );
     }

@@ -25,14 +25,14 @@
 //!   Cornell rays.
 //! - **Float environment.** Embree recommends flush-to-zero and denormals-are-zero (MXCSR) on
 //!   every tracing thread, for speed. Changing MXCSR under Rust code is undefined behaviour, so
-//!   the shim never leaves it changed: packet calls save it, set FTZ/DAZ and restore it, once per
-//!   call of up to 256 rays. Single-ray calls leave it alone: the two MXCSR writes cost more
-//!   than the ray itself can lose to denormals (measured against the raw-C baseline, see
-//!   `ffi/README.md`), and Embree's results differ only where denormals occur, which needs
-//!   coordinates below about 1e-13.
+//!   the shim never leaves it changed: every query saves it, sets FTZ/DAZ and restores it —
+//!   packet calls once per call of up to 256 rays, single-ray calls per ray. The per-ray switch
+//!   costs 4–5 % of the cheapest (Cornell box) single-ray query against the raw-C baseline, which
+//!   sets FTZ/DAZ once per thread (`ffi/README.md`); `-DRD_NO_FTZ_DAZ_SINGLE` drops it.
 //! - **Overhead against raw C** (`benches/rays.rs`: the same committed scene and the same rays
 //!   traced by plain C in the same process, FTZ/DAZ set once per thread): the wrapper keeps at
-//!   least 94 % of raw Embree's rays per CPU-second on the 32-triangle Cornell box, where a query
+//!   least 90 % (single rays, with the per-ray FTZ/DAZ switch; 94 % for packets) of raw Embree's
+//!   rays per CPU-second on the 32-triangle Cornell box, where a query
 //!   costs 23–80 ns, and at least 97 % on the million-triangle scene, 1 and 2 threads (table in
 //!   `ffi/README.md`). What is left is validation ([`is_traceable`] on every ray), the
 //!   transposition into packets and the `Option<Hit>` per ray: together 1–3 ns per ray.
