@@ -72,6 +72,8 @@
 //! (not needed by any scene yet), free-form OBJ geometry, lines and points.
 
 pub(crate) mod description;
+#[cfg(test)]
+mod fuzz;
 pub(crate) mod mtl;
 pub(crate) mod obj;
 pub(crate) mod resolve;
