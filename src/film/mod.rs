@@ -11,10 +11,12 @@
 //! nothing measurable, and each pixel's sum is added in pass order by exactly one thread, so a
 //! render is bitwise identical for any thread count.
 
+mod checkpoint;
 mod exr;
 mod image;
 mod png;
 
+pub use self::checkpoint::{Checkpoint, CHECKPOINT_MAGIC, CHECKPOINT_VERSION};
 pub use self::exr::{read_exr, write_exr, ImageMetadata};
 pub use self::image::Image;
 pub use self::png::write_png_preview;
