@@ -10,6 +10,7 @@ pub mod film;
 pub mod geometry;
 pub mod integrator;
 pub mod light;
+pub mod limits;
 pub mod material;
 pub mod render;
 pub mod sampling;

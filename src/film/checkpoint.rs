@@ -51,11 +51,18 @@ pub struct Checkpoint {
     pub film: Film,
 }
 
-/// FNV-1a 64: h ← (h ⊕ byte) · 1099511628211, from 14695981039346656037.
-fn fnv1a64(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// FNV-1a 64 continued over `bytes`: h ← (h ⊕ byte) · 1099511628211.
+fn fnv1a64_from(hash: u64, bytes: &[u8]) -> u64 {
+    bytes.iter().fold(hash, |h, &b| {
         (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
     })
+}
+
+/// FNV-1a 64 from the standard offset basis 14695981039346656037.
+fn fnv1a64(bytes: &[u8]) -> u64 {
+    fnv1a64_from(FNV_OFFSET, bytes)
 }
 
 /// Reads little-endian fields from a byte slice, failing with the file's name.
@@ -120,28 +127,55 @@ fn bad(path: &Path, message: String) -> Error {
 impl Checkpoint {
     /// The file's bytes (see the module doc for the layout).
     pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out = Vec::with_capacity(64 + self.film.sum.len() * 48);
+        // Writing into a Vec cannot fail.
+        let _ = self.write_to(&mut out);
+        out
+    }
+
+    /// Streams the file's bytes into `out`, computing the checksum on the way (no second copy of
+    /// the film in memory).
+    ///
+    /// # Errors
+    /// Whatever `out` reports.
+    pub fn write_to(&self, out: &mut impl Write) -> std::io::Result<()> {
+        struct Hashing<'a, W: Write> {
+            out: &'a mut W,
+            hash: u64,
+        }
+        impl<W: Write> Hashing<'_, W> {
+            fn put(&mut self, bytes: &[u8]) -> std::io::Result<()> {
+                self.hash = fnv1a64_from(self.hash, bytes);
+                self.out.write_all(bytes)
+            }
+        }
         let f = &self.film;
-        let mut out = Vec::with_capacity(64 + f.sum.len() * 48);
-        out.extend_from_slice(&CHECKPOINT_MAGIC);
-        out.extend_from_slice(&CHECKPOINT_VERSION.to_le_bytes());
-        out.extend_from_slice(&(self.settings.len() as u32).to_le_bytes());
+        let mut h = Hashing {
+            out,
+            hash: FNV_OFFSET,
+        };
+        h.put(&CHECKPOINT_MAGIC)?;
+        h.put(&CHECKPOINT_VERSION.to_le_bytes())?;
+        h.put(&(self.settings.len() as u32).to_le_bytes())?;
         for (k, v) in &self.settings {
             for s in [k, v] {
-                out.extend_from_slice(&(s.len() as u32).to_le_bytes());
-                out.extend_from_slice(s.as_bytes());
+                h.put(&(s.len() as u32).to_le_bytes())?;
+                h.put(s.as_bytes())?;
             }
         }
-        out.extend_from_slice(&f.width.to_le_bytes());
-        out.extend_from_slice(&f.height.to_le_bytes());
-        out.extend_from_slice(&f.passes.to_le_bytes());
+        h.put(&f.width.to_le_bytes())?;
+        h.put(&f.height.to_le_bytes())?;
+        h.put(&f.passes.to_le_bytes())?;
         for v in f.sum.iter().chain(&f.sum_sq) {
-            for c in v.to_array() {
-                out.extend_from_slice(&c.to_le_bytes());
-            }
+            let [r, g, b] = v.to_array().map(f64::to_le_bytes);
+            let mut px = [0u8; 24];
+            px[..8].copy_from_slice(&r);
+            px[8..16].copy_from_slice(&g);
+            px[16..].copy_from_slice(&b);
+            h.put(&px)?;
         }
-        let check = fnv1a64(&out);
-        out.extend_from_slice(&check.to_le_bytes());
-        out
+        let check = h.hash;
+        h.out.write_all(&check.to_le_bytes())
     }
 
     /// Parses a checkpoint; `path` names it in messages.
@@ -220,8 +254,7 @@ impl Checkpoint {
     /// # Errors
     /// The folder is missing or not writable.
     pub fn write(&self, path: &Path) -> Result<()> {
-        let bytes = self.to_bytes();
-        write_atomically(path, |out| out.write_all(&bytes).map_err(|e| e.to_string()))
+        write_atomically(path, |out| self.write_to(out).map_err(|e| e.to_string()))
     }
 
     /// Reads a checkpoint file.
