@@ -9,6 +9,14 @@
 //! Stopping: after a fixed number of passes (`spp`), or when the time budget would be exceeded by
 //! the next batch (`time_limit`), or when the observer asks to cancel (checked between batches,
 //! which are sized to last about a quarter of a second).
+//!
+//! Resuming: `resume` is a film saved after `K` passes (see [`crate::film::Checkpoint`]); the loop
+//! starts at pass `K` and adds passes in the same order, so the result is bitwise the one an
+//! uninterrupted run gives. [`checkpoint_settings`] lists what must match for that to hold. A
+//! resumed time-limited render gets its time budget afresh.
+//!
+//! Memory: before the film is allocated, [`crate::limits::check_render_memory`] refuses renders
+//! whose film, output and per-pass data would not fit (a resumed film is already allocated).
 
 use crate::camera::Camera;
 use crate::error::{Error, Result};
@@ -33,6 +41,7 @@ use std::time::{Duration, Instant};
 /// | `resolution`  | film size override                                               | scene's            |
 /// | `threads`     | worker threads                                                   | all cores          |
 /// | `max_depth`   | cap on path vertices (biased, for debugging)                     | none (roulette)    |
+/// | `resume`      | film to continue from (a checkpoint's), starting at its pass count | none (empty film) |
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct RenderSettings {
     /// Estimator.
@@ -51,6 +60,72 @@ pub struct RenderSettings {
     pub threads: Option<usize>,
     /// Optional cap on path vertices.
     pub max_depth: Option<u32>,
+    /// Starting state: the film of an interrupted render with the same settings.
+    pub resume: Option<Film>,
+}
+
+/// Most passes the render loop prepares and renders in one batch.
+pub const MAX_BATCH_PASSES: u64 = 1024;
+
+/// What identifies a render for resuming, as `(key, value)` text: everything that decides the
+/// value of pass `k` (radiant's version, the scene's name, file and geometry, integrator, sampler,
+/// seed, resolution, planned passes — stratifying samplers depend on them — and the depth cap).
+pub fn checkpoint_settings(scene: &Scene, settings: &RenderSettings) -> Vec<(String, String)> {
+    let (width, height) = settings.resolution.unwrap_or(scene.resolution());
+    let source = std::fs::canonicalize(scene.source()).unwrap_or(scene.source().to_path_buf());
+    let mesh = scene.mesh();
+    let mut bytes = Vec::with_capacity(mesh.positions.len() * 12 + mesh.triangles.len() * 16);
+    for p in &mesh.positions {
+        p.to_array()
+            .iter()
+            .for_each(|c| bytes.extend_from_slice(&c.to_bits().to_le_bytes()));
+    }
+    for (t, m) in mesh.triangles.iter().zip(&mesh.material) {
+        t.iter()
+            .chain(std::iter::once(m))
+            .for_each(|i| bytes.extend_from_slice(&i.to_le_bytes()));
+    }
+    let spp = match planned_passes(scene, settings) {
+        Some(n) => n.to_string(),
+        None => "time-limited".to_string(),
+    };
+    let integrator = Integrator::new(settings.integrator, settings.max_depth);
+    [
+        ("radiant", env!("CARGO_PKG_VERSION").to_string()),
+        ("scene", scene.name().to_string()),
+        ("scene file", source.display().to_string()),
+        (
+            "geometry",
+            format!(
+                "{} triangles, fingerprint {:016x}",
+                mesh.triangles.len(),
+                crate::film::checkpoint_fingerprint(&bytes)
+            ),
+        ),
+        ("integrator", integrator.kind().name().to_string()),
+        ("sampler", settings.sampler.name().to_string()),
+        ("seed", settings.seed.to_string()),
+        ("resolution", format!("{width}x{height}")),
+        ("spp", spp),
+        (
+            "max depth",
+            settings
+                .max_depth
+                .map_or("none".to_string(), |d| d.to_string()),
+        ),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect()
+}
+
+/// Passes a render plans: `spp`, else none when time-limited, else the scene's or the default.
+fn planned_passes(scene: &Scene, settings: &RenderSettings) -> Option<u64> {
+    match (settings.spp, settings.time_limit) {
+        (Some(n), _) => Some(n as u64),
+        (None, Some(_)) => None,
+        (None, None) => Some(scene.defaults().spp.unwrap_or(DEFAULT_SPP) as u64),
+    }
 }
 
 /// Samples per pixel when neither the settings nor the scene say.
@@ -140,12 +215,10 @@ pub fn render(
     let (width, height) = settings.resolution.unwrap_or(scene.resolution());
     crate::scene::load::validate_resolution(width, height)?;
     let camera = Camera::new(scene.camera(), width, height)?;
-    let planned: Option<u64> = match (settings.spp, settings.time_limit) {
-        (Some(0), _) => return Err(Error::Settings("spp must be at least 1".into())),
-        (Some(n), _) => Some(n as u64),
-        (None, Some(_)) => None,
-        (None, None) => Some(scene.defaults().spp.unwrap_or(DEFAULT_SPP) as u64),
-    };
+    if settings.spp == Some(0) {
+        return Err(Error::Settings("spp must be at least 1".into()));
+    }
+    let planned = planned_passes(scene, settings);
     if let Some(t) = settings.time_limit {
         if t.is_zero() {
             return Err(Error::Settings("time limit must be positive".into()));
@@ -164,6 +237,35 @@ pub fn render(
         .build()
         .map_err(|e| Error::Settings(format!("cannot start {threads} threads: {e}")))?;
 
+    let mut film = match &settings.resume {
+        None => {
+            crate::limits::check_render_memory(
+                scene,
+                settings.integrator,
+                width,
+                height,
+                MAX_BATCH_PASSES,
+            )?;
+            Film::new(width, height)
+        }
+        Some(f) => {
+            if (f.width(), f.height()) != (width, height) {
+                return Err(Error::Settings(format!(
+                    "cannot resume a {}x{} film in a {width}x{height} render",
+                    f.width(),
+                    f.height()
+                )));
+            }
+            if let Some(p) = planned.filter(|&p| f.passes() > p) {
+                return Err(Error::Settings(format!(
+                    "cannot resume a film of {} passes in a render of {p}",
+                    f.passes()
+                )));
+            }
+            f.clone()
+        }
+    };
+    let resumed_passes = film.passes();
     let integrator = Integrator::new(settings.integrator, settings.max_depth);
     // Stratifying kinds (jittered) need the sample count; 0 = unknown (time-limited renders).
     let sampler = Sampler::new(settings.sampler, settings.seed, (width, height))
@@ -171,7 +273,6 @@ pub fn render(
     let plan = integrator.plan(scene);
     observer.started(&plan);
 
-    let mut film = Film::new(width, height);
     let mut rays = RayCounts::default();
     let start = Instant::now();
     let mut batch: u64 = 1;
@@ -185,13 +286,15 @@ pub fn render(
         let elapsed = start.elapsed();
         let count = batch.min(remaining);
         if let Some(limit) = settings.time_limit {
-            // Stop before a batch that would overrun the budget, at the measured time per pass.
-            let per_pass = if done > 0 {
-                elapsed.as_secs_f64() / done as f64
+            // Stop before a batch that would overrun the budget, at the measured time per pass
+            // (of this run: resumed passes took no time here).
+            let run = done - resumed_passes;
+            let per_pass = if run > 0 {
+                elapsed.as_secs_f64() / run as f64
             } else {
                 0.0
             };
-            if done > 0 && elapsed.as_secs_f64() + per_pass * count as f64 > limit.as_secs_f64() {
+            if run > 0 && elapsed.as_secs_f64() + per_pass * count as f64 > limit.as_secs_f64() {
                 break;
             }
         }
@@ -224,7 +327,7 @@ pub fn render(
         // Aim for batches of about a quarter second: responsive cancellation, little overhead.
         let took = batch_start.elapsed().as_secs_f64().max(1e-6);
         let per_pass = took / count as f64;
-        batch = ((0.25 / per_pass) as u64).clamp(1, 1024);
+        batch = ((0.25 / per_pass) as u64).clamp(1, MAX_BATCH_PASSES);
     }
     let seconds = start.elapsed().as_secs_f64();
     let metadata = ImageMetadata {

@@ -1,15 +1,24 @@
 //! `radiant render`: render a scene to EXR + PNG and print a summary.
+//!
+//! Faults: output paths are checked before rendering (a probe file is created and removed in the
+//! output folder), so a bad path fails in a second, not after the render. `--checkpoint` saves
+//! the film every `--checkpoint-interval` seconds and at the end; `--resume` continues from one.
+//! SIGINT/SIGTERM stop the render at the next batch boundary (a pass boundary); the image so far
+//! is written with its true sample count and the exit status is 128 + signal (130, 143). A second
+//! signal exits at once with that status.
 
 use super::args::ProgressMode;
 use super::progress;
 use clap::Args;
-use radiant::film::{write_exr, write_png_preview};
-use radiant::render::{render, RenderSettings};
+use radiant::film::{write_exr, write_png_preview, Checkpoint, Film};
+use radiant::render::{checkpoint_settings, render, Progress, RenderObserver, RenderSettings};
 use radiant::scene::Scene;
 use radiant::{Error, Result};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Duration;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 #[derive(Args, Debug)]
 pub struct RenderArgs {
@@ -45,7 +54,21 @@ pub struct RenderArgs {
     /// How progress is shown on stderr.
     #[arg(long, value_enum, default_value_t = ProgressMode::Auto)]
     pub progress: ProgressMode,
+    /// Save the accumulation state here (atomically) every --checkpoint-interval seconds and at
+    /// the end, for --resume.
+    #[arg(long, value_name = "FILE")]
+    pub checkpoint: Option<PathBuf>,
+    /// Seconds between checkpoints.
+    #[arg(long, value_name = "SECONDS", default_value_t = 60.0)]
+    pub checkpoint_interval: f64,
+    /// Continue from a checkpoint written with the same settings; the result equals an
+    /// uninterrupted render bitwise.
+    #[arg(long, value_name = "FILE")]
+    pub resume: Option<PathBuf>,
 }
+
+/// Most worker threads accepted (more is a typo, and would fail in thread creation).
+const MAX_THREADS: usize = 4096;
 
 /// The scene named on the command line: a scene file or folder on disk, else an embedded scene.
 pub fn open_scene(arg: Option<&str>) -> Result<Scene> {
@@ -53,8 +76,14 @@ pub fn open_scene(arg: Option<&str>) -> Result<Scene> {
         None => Scene::embedded("cornell-box"),
         Some(s) => {
             let path = Path::new(s);
-            if path.exists() {
-                Scene::load(path)
+            // Something spelled like a path goes to the loader even when missing, so the
+            // message is the loader's ("…/scene.toml: cannot read: No such file …").
+            let looks_like_path = s.contains(std::path::MAIN_SEPARATOR) || s.ends_with(".toml");
+            if path.exists() || looks_like_path {
+                // Load, then check that Embree's build fits, then build.
+                let desc = radiant::scene::load::load_scene_file(path)?;
+                radiant::limits::check_geometry_memory(&desc.mesh)?;
+                Scene::new(desc)
             } else if radiant::scene::load::embedded_names().contains(&s) {
                 Scene::embedded(s)
             } else {
@@ -76,7 +105,7 @@ pub fn open_scene(arg: Option<&str>) -> Result<Scene> {
 
 pub fn render_command(args: RenderArgs) -> Result<ExitCode> {
     let scene = open_scene(args.scene.as_deref())?;
-    let settings = settings_from(&args, &scene)?;
+    let mut settings = settings_from(&args, &scene)?;
     let output = args
         .output
         .clone()
@@ -88,9 +117,39 @@ pub fn render_command(args: RenderArgs) -> Result<ExitCode> {
         )));
     }
     let preview = output.with_extension("png");
-    let mut observer = progress::Reporter::new(args.progress, settings.time_limit);
+    check_writable(&output)?;
+    check_writable(&preview)?;
+    if let Some(c) = &args.checkpoint {
+        check_writable(c)?;
+    }
+    let interval = args.checkpoint_interval;
+    if !(interval.is_finite() && (0.0..1e9).contains(&interval)) {
+        return Err(Error::Settings(format!(
+            "--checkpoint-interval {interval}: expected a number of seconds, at least 0"
+        )));
+    }
+    let identity = checkpoint_settings(&scene, &settings);
+    if let Some(path) = &args.resume {
+        let checkpoint = Checkpoint::read(path)?;
+        checkpoint.check_settings(&identity, path)?;
+        settings.resume = Some(checkpoint.film);
+    }
+
+    let signal = install_signal_handlers()?;
+    let mut reporter = progress::Reporter::new(args.progress, settings.time_limit);
+    let mut observer = Session {
+        reporter: &mut reporter,
+        checkpoint: args.checkpoint.as_deref(),
+        interval: Duration::from_secs_f64(interval),
+        last_checkpoint: Instant::now(),
+        identity: &identity,
+        signal: &signal,
+    };
     let result = render(&scene, &settings, &mut observer)?;
-    observer.finish();
+    reporter.finish();
+    if let Some(path) = &args.checkpoint {
+        Checkpoint::save(path, &identity, &result.film)?;
+    }
 
     let image = result.film.mean();
     write_exr(&output, &image, &result.metadata)?;
@@ -106,6 +165,10 @@ pub fn render_command(args: RenderArgs) -> Result<ExitCode> {
         s.passes,
         s.seconds
     );
+    if let Some(path) = &args.resume {
+        let from = settings.resume.as_ref().map_or(0, Film::passes);
+        eprintln!("  resumed from {} at pass {from}", path.display());
+    }
     eprintln!("  plan: {}", s.plan);
     eprintln!(
         "  rays: {:.2} M closest-hit + {:.2} M shadow = {:.2} Mrays/s on {} threads",
@@ -135,7 +198,109 @@ pub fn render_command(args: RenderArgs) -> Result<ExitCode> {
         );
     }
     eprintln!("  wrote {} and {}", output.display(), preview.display());
-    Ok(ExitCode::SUCCESS)
+    if let Some(path) = &args.checkpoint {
+        eprintln!("  checkpoint {} holds {} passes", path.display(), s.passes);
+    }
+    match signal.load(Ordering::SeqCst) {
+        0 => Ok(ExitCode::SUCCESS),
+        sig => {
+            eprintln!(
+                "radiant: interrupted by {}: stopped after {} passes",
+                signal_name(sig),
+                s.passes
+            );
+            Ok(ExitCode::from((128 + sig).min(255) as u8))
+        }
+    }
+}
+
+/// The render loop's observer in the CLI: progress, periodic checkpoints, and signals.
+struct Session<'a> {
+    reporter: &'a mut progress::Reporter,
+    checkpoint: Option<&'a Path>,
+    interval: Duration,
+    last_checkpoint: Instant,
+    identity: &'a [(String, String)],
+    signal: &'a AtomicUsize,
+}
+
+impl RenderObserver for Session<'_> {
+    fn started(&mut self, plan: &str) {
+        self.reporter.started(plan);
+    }
+    fn progress(&mut self, p: &Progress) {
+        self.reporter.progress(p);
+    }
+    fn batch_done(&mut self, film: &Film, _: &Progress) -> Result<()> {
+        if let Some(path) = self.checkpoint {
+            if self.last_checkpoint.elapsed() >= self.interval {
+                Checkpoint::save(path, self.identity, film)?;
+                self.last_checkpoint = Instant::now();
+            }
+        }
+        Ok(())
+    }
+    fn cancelled(&self) -> bool {
+        self.signal.load(Ordering::SeqCst) != 0
+    }
+}
+
+/// SIGINT and SIGTERM set a flag (the signal number) that the render loop polls between batches;
+/// a second one exits at once with status 128 + signal.
+fn install_signal_handlers() -> Result<Arc<AtomicUsize>> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let signal = Arc::new(AtomicUsize::new(0));
+    let armed = Arc::new(AtomicBool::new(false));
+    for sig in [SIGINT, SIGTERM] {
+        // The shutdown action must be registered first: it sees `armed` before this signal sets it.
+        signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&armed))
+            .and_then(|_| signal_hook::flag::register_usize(sig, Arc::clone(&signal), sig as usize))
+            .and_then(|_| signal_hook::flag::register(sig, Arc::clone(&armed)))
+            .map_err(|e| Error::Settings(format!("cannot install signal handlers: {e}")))?;
+    }
+    Ok(signal)
+}
+
+fn signal_name(sig: usize) -> &'static str {
+    match sig as i32 {
+        signal_hook::consts::SIGINT => "SIGINT",
+        signal_hook::consts::SIGTERM => "SIGTERM",
+        _ => "a signal",
+    }
+}
+
+/// Checks, before rendering, that `path` can be written: its folder exists and is a folder,
+/// `path` is not a folder, and a probe file can be created (and is removed) in the folder.
+fn check_writable(path: &Path) -> Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let fail = |what: String| Error::io(path, "cannot write", std::io::Error::other(what));
+    if !dir.exists() {
+        return Err(fail(format!("folder {} does not exist", dir.display())));
+    }
+    if !dir.is_dir() {
+        return Err(fail(format!("{} is not a folder", dir.display())));
+    }
+    if path.is_dir() {
+        return Err(fail("it is a directory; expected a file name".into()));
+    }
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let probe = dir.join(format!(".{name}.probe-{}", std::process::id()));
+    match std::fs::File::create(&probe) {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => Err(fail(format!(
+            "cannot create files in folder {}: {e}",
+            dir.display()
+        ))),
+    }
 }
 
 /// Arguments ("low args") to validated library settings ("high args"); scene defaults fill gaps.
@@ -183,6 +348,11 @@ pub fn settings_from(args: &RenderArgs, scene: &Scene) -> Result<RenderSettings>
     if let Some((w, h)) = args.resolution {
         radiant::scene::load::validate_resolution(w, h)?;
     }
+    if let Some(n) = args.threads.filter(|&n| n > MAX_THREADS) {
+        return Err(Error::Settings(format!(
+            "--threads {n}: expected at most {MAX_THREADS}"
+        )));
+    }
     Ok(RenderSettings {
         integrator,
         sampler,
@@ -196,6 +366,7 @@ pub fn settings_from(args: &RenderArgs, scene: &Scene) -> Result<RenderSettings>
         resolution: args.resolution,
         threads: args.threads,
         max_depth: args.max_depth.or(defaults.max_depth),
+        resume: None,
     })
 }
 

@@ -60,6 +60,12 @@ fn fnv1a64_from(hash: u64, bytes: &[u8]) -> u64 {
     })
 }
 
+/// FNV-1a 64 of `bytes`: a stable fingerprint (the same on every platform and Rust release,
+/// unlike `std`'s hasher), used for the checksum and to identify a scene's geometry.
+pub fn fingerprint(bytes: &[u8]) -> u64 {
+    fnv1a64(bytes)
+}
+
 /// FNV-1a 64 from the standard offset basis 14695981039346656037.
 fn fnv1a64(bytes: &[u8]) -> u64 {
     fnv1a64_from(FNV_OFFSET, bytes)
@@ -117,6 +123,51 @@ impl<'a> Reader<'a> {
     }
 }
 
+/// Streams a checkpoint's bytes into `out`, computing the checksum on the way (no second copy of
+/// the film in memory).
+fn write_parts(
+    out: &mut impl Write,
+    settings: &[(String, String)],
+    f: &Film,
+) -> std::io::Result<()> {
+    struct Hashing<'a, W: Write> {
+        out: &'a mut W,
+        hash: u64,
+    }
+    impl<W: Write> Hashing<'_, W> {
+        fn put(&mut self, bytes: &[u8]) -> std::io::Result<()> {
+            self.hash = fnv1a64_from(self.hash, bytes);
+            self.out.write_all(bytes)
+        }
+    }
+    let mut h = Hashing {
+        out,
+        hash: FNV_OFFSET,
+    };
+    h.put(&CHECKPOINT_MAGIC)?;
+    h.put(&CHECKPOINT_VERSION.to_le_bytes())?;
+    h.put(&(settings.len() as u32).to_le_bytes())?;
+    for (k, v) in settings {
+        for s in [k, v] {
+            h.put(&(s.len() as u32).to_le_bytes())?;
+            h.put(s.as_bytes())?;
+        }
+    }
+    h.put(&f.width.to_le_bytes())?;
+    h.put(&f.height.to_le_bytes())?;
+    h.put(&f.passes.to_le_bytes())?;
+    for v in f.sum.iter().chain(&f.sum_sq) {
+        let [r, g, b] = v.to_array().map(f64::to_le_bytes);
+        let mut px = [0u8; 24];
+        px[..8].copy_from_slice(&r);
+        px[8..16].copy_from_slice(&g);
+        px[16..].copy_from_slice(&b);
+        h.put(&px)?;
+    }
+    let check = h.hash;
+    h.out.write_all(&check.to_le_bytes())
+}
+
 fn bad(path: &Path, message: String) -> Error {
     Error::Parse {
         location: crate::error::Location::new(path, None),
@@ -129,53 +180,19 @@ impl Checkpoint {
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut out = Vec::with_capacity(64 + self.film.sum.len() * 48);
         // Writing into a Vec cannot fail.
-        let _ = self.write_to(&mut out);
+        let _ = write_parts(&mut out, &self.settings, &self.film);
         out
     }
 
-    /// Streams the file's bytes into `out`, computing the checksum on the way (no second copy of
-    /// the film in memory).
+    /// Writes `film` with `settings` to `path` atomically (temporary file, fsync, rename),
+    /// without copying the film.
     ///
     /// # Errors
-    /// Whatever `out` reports.
-    pub fn write_to(&self, out: &mut impl Write) -> std::io::Result<()> {
-        struct Hashing<'a, W: Write> {
-            out: &'a mut W,
-            hash: u64,
-        }
-        impl<W: Write> Hashing<'_, W> {
-            fn put(&mut self, bytes: &[u8]) -> std::io::Result<()> {
-                self.hash = fnv1a64_from(self.hash, bytes);
-                self.out.write_all(bytes)
-            }
-        }
-        let f = &self.film;
-        let mut h = Hashing {
-            out,
-            hash: FNV_OFFSET,
-        };
-        h.put(&CHECKPOINT_MAGIC)?;
-        h.put(&CHECKPOINT_VERSION.to_le_bytes())?;
-        h.put(&(self.settings.len() as u32).to_le_bytes())?;
-        for (k, v) in &self.settings {
-            for s in [k, v] {
-                h.put(&(s.len() as u32).to_le_bytes())?;
-                h.put(s.as_bytes())?;
-            }
-        }
-        h.put(&f.width.to_le_bytes())?;
-        h.put(&f.height.to_le_bytes())?;
-        h.put(&f.passes.to_le_bytes())?;
-        for v in f.sum.iter().chain(&f.sum_sq) {
-            let [r, g, b] = v.to_array().map(f64::to_le_bytes);
-            let mut px = [0u8; 24];
-            px[..8].copy_from_slice(&r);
-            px[8..16].copy_from_slice(&g);
-            px[16..].copy_from_slice(&b);
-            h.put(&px)?;
-        }
-        let check = h.hash;
-        h.out.write_all(&check.to_le_bytes())
+    /// The folder is missing or not writable.
+    pub fn save(path: &Path, settings: &[(String, String)], film: &Film) -> Result<()> {
+        write_atomically(path, |out| {
+            write_parts(out, settings, film).map_err(|e| e.to_string())
+        })
     }
 
     /// Parses a checkpoint; `path` names it in messages.
@@ -254,7 +271,7 @@ impl Checkpoint {
     /// # Errors
     /// The folder is missing or not writable.
     pub fn write(&self, path: &Path) -> Result<()> {
-        write_atomically(path, |out| self.write_to(out).map_err(|e| e.to_string()))
+        Checkpoint::save(path, &self.settings, &self.film)
     }
 
     /// Reads a checkpoint file.

@@ -16,7 +16,9 @@ mod exr;
 mod image;
 mod png;
 
-pub use self::checkpoint::{Checkpoint, CHECKPOINT_MAGIC, CHECKPOINT_VERSION};
+pub use self::checkpoint::{
+    fingerprint as checkpoint_fingerprint, Checkpoint, CHECKPOINT_MAGIC, CHECKPOINT_VERSION,
+};
 pub use self::exr::{read_exr, write_exr, ImageMetadata};
 pub use self::image::Image;
 pub use self::png::write_png_preview;
