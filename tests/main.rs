@@ -4,7 +4,13 @@ mod util;
 
 /// Closed-form scenes: white furnace, irradiance under a large emitter.
 mod analytic;
+/// Bad input through the real binary: the corpus, bad paths, absurd numbers, memory.
+mod bad_input;
 /// The command line: outputs, exit codes, messages, determinism, oiiotool checks.
 mod cli;
 /// The Cornell box: agreement with an independent renderer, scale invariance.
 mod cornell;
+/// The malformed-input corpus table (shared with the loader's unit test).
+mod corpus;
+/// Checkpoint, kill -9 and resume; SIGINT/SIGTERM.
+mod faults;

@@ -167,7 +167,11 @@ pub fn render_command(args: RenderArgs) -> Result<ExitCode> {
     );
     if let Some(path) = &args.resume {
         let from = settings.resume.as_ref().map_or(0, Film::passes);
-        eprintln!("  resumed from {} at pass {from}", path.display());
+        eprintln!(
+            "  resumed from {} at pass {from}; {} passes rendered in this run",
+            path.display(),
+            s.passes.saturating_sub(from)
+        );
     }
     eprintln!("  plan: {}", s.plan);
     eprintln!(

@@ -133,36 +133,18 @@ fn resolution_limits_are_enforced_at_their_edges() {
     );
 }
 
-/// The table in tests/data/bad/README.md: `| case | file | line | phrase |`.
-fn corpus_table() -> Vec<(String, String, Option<usize>, String)> {
-    let readme = include_str!("../../../tests/data/bad/README.md");
-    readme
-        .lines()
-        .filter(|l| l.starts_with("| ") && !l.starts_with("| case"))
-        .map(|l| {
-            let cells: Vec<&str> = l.trim_matches('|').split(" | ").map(str::trim).collect();
-            assert_eq!(cells.len(), 4, "bad README row: {l}");
-            (
-                cells[0].to_string(),
-                cells[1].to_string(),
-                cells[2].parse().ok(),
-                cells[3].to_string(),
-            )
-        })
-        .collect()
-}
+/// The corpus table, shared with the command-line test.
+#[path = "../../../tests/corpus.rs"]
+mod corpus;
 
 #[test]
 fn bad_corpus_messages_name_file_line_and_problem() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/bad");
-    let table = corpus_table();
+    let table = corpus::table();
     assert!(table.len() >= 40, "{} cases", table.len());
     let mut failures = Vec::new();
-    for (case, file, line, phrase) in &table {
-        let where_ = match line {
-            Some(l) => format!("{case}/{file}:{l}:"),
-            None => format!("{case}/{file}"),
-        };
+    for c in &table {
+        let (case, where_, phrase) = (&c.name, c.location(), &c.phrase);
         match load_scene_file(&root.join(case).join("scene.toml")) {
             Ok(_) => failures.push(format!("{case}: loaded, expected an error")),
             Err(e) => {
@@ -177,8 +159,8 @@ fn bad_corpus_messages_name_file_line_and_problem() {
     for entry in std::fs::read_dir(&root).unwrap() {
         let name = entry.unwrap().file_name().to_string_lossy().into_owned();
         if !name.ends_with(".md")
-            && name != "degenerate-triangles"
-            && !table.iter().any(|(c, ..)| *c == name)
+            && !corpus::LOADING_CASES.contains(&name.as_str())
+            && !table.iter().any(|c| c.name == name)
         {
             failures.push(format!("{name}: folder not listed in README.md"));
         }

@@ -1,0 +1,238 @@
+//! Faults of a running render, on real processes: kill -9 then `--resume` (the result equals an
+//! uninterrupted run bitwise), SIGINT/SIGTERM (the image so far, its true sample count, exit
+//! 130/143), and resumes whose settings differ.
+
+use crate::util::{oiiotool, radiant, scratch, text};
+use radiant::film::{read_exr, Checkpoint};
+use std::path::Path;
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("UTF-8 test paths")
+}
+
+fn spawn(args: &[&str]) -> Child {
+    radiant()
+        .arg("render")
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("radiant starts")
+}
+
+fn run(args: &[&str]) -> Output {
+    let o = radiant().arg("render").args(args).output().unwrap();
+    assert!(o.status.success(), "{args:?}: {}", text(&o));
+    o
+}
+
+/// Waits until `child` has written a checkpoint holding at least one pass; returns its passes.
+/// The deadline only guards against a hang; nothing is asserted about time.
+fn wait_for_checkpoint(child: &mut Child, path: &Path) -> u64 {
+    let deadline = Instant::now() + Duration::from_secs(120);
+    loop {
+        if let Ok(c) = Checkpoint::read(path) {
+            if c.film.passes() > 0 {
+                return c.film.passes();
+            }
+        }
+        if let Ok(Some(status)) = child.try_wait() {
+            panic!("the render ended ({status}) before its first checkpoint");
+        }
+        assert!(Instant::now() < deadline, "no checkpoint after 120 s");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+fn send(signal: &str, child: &Child) {
+    let ok = Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .expect("kill runs")
+        .success();
+    assert!(ok, "kill {signal} failed");
+}
+
+fn assert_bitwise_equal(a: &Path, b: &Path) {
+    assert_eq!(read_exr(a).unwrap(), read_exr(b).unwrap(), "{a:?} vs {b:?}");
+    let d = oiiotool(&["--fail", "0", "--failpercent", "0", "--diff", s(a), s(b)]);
+    assert!(d.status.success(), "oiiotool --diff: {}", text(&d));
+}
+
+fn header_samples(exr: &Path) -> u64 {
+    let info = oiiotool(&["--info", "-v", s(exr)]);
+    let t = text(&info);
+    let line = t
+        .lines()
+        .find(|l| l.trim_start().starts_with("radiant.samples:"))
+        .unwrap_or_else(|| panic!("no radiant.samples in {t}"));
+    line.split('"').nth(1).unwrap().parse().unwrap()
+}
+
+#[test]
+fn a_render_killed_with_sigkill_resumes_to_the_uninterrupted_image_bitwise() {
+    let dir = scratch("faults-kill-resume");
+    let ckpt = dir.join("render.ckpt");
+    let (killed, resumed, reference) = (
+        dir.join("killed.exr"),
+        dir.join("resumed.exr"),
+        dir.join("reference.exr"),
+    );
+    let spp = "3000";
+    let common = [
+        "--resolution",
+        "16x16",
+        "--spp",
+        spp,
+        "--sampler",
+        "sobol",
+        "--seed",
+        "5",
+        "--progress",
+        "none",
+    ];
+    // One thread: slow enough to be killed mid-way on any machine; the bits do not depend on it.
+    let mut child = spawn(
+        &[
+            &common[..],
+            &["--threads", "1", "--checkpoint", s(&ckpt)],
+            &["--checkpoint-interval", "0.2", "-o", s(&killed)],
+        ]
+        .concat(),
+    );
+    wait_for_checkpoint(&mut child, &ckpt);
+    child.kill().unwrap(); // SIGKILL: no handler runs, nothing is flushed.
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), None, "killed by a signal, not exited");
+    assert!(!killed.exists(), "a killed render wrote no image");
+    let partial = Checkpoint::read(&ckpt).unwrap();
+    let at = partial.film.passes();
+    assert!(at > 0 && at < 3000, "killed at pass {at}");
+
+    let o = run(&[&common[..], &["--resume", s(&ckpt), "-o", s(&resumed)]].concat());
+    let t = text(&o);
+    assert!(
+        t.contains(&format!(
+            "resumed from {} at pass {at}; {} passes rendered in this run",
+            ckpt.display(),
+            3000 - at
+        )),
+        "{t}"
+    );
+    run(&[&common[..], &["-o", s(&reference)]].concat());
+    assert_bitwise_equal(&resumed, &reference);
+    assert_eq!(header_samples(&resumed), 3000);
+    // The comparison can fail: the partial film is another image.
+    assert_ne!(partial.film.mean(), read_exr(&reference).unwrap());
+}
+
+#[test]
+fn sigint_and_sigterm_stop_at_a_pass_boundary_and_write_the_true_sample_count() {
+    let dir = scratch("faults-signals");
+    for (signal, code) in [("-INT", 130), ("-TERM", 143)] {
+        let ckpt = dir.join(format!("{signal}.ckpt"));
+        let out = dir.join(format!("{signal}.exr"));
+        let mut child = spawn(&[
+            "--resolution",
+            "32x32",
+            "--spp",
+            "4000000",
+            "--progress",
+            "none",
+            "--checkpoint",
+            s(&ckpt),
+            "--checkpoint-interval",
+            "0.1",
+            "-o",
+            s(&out),
+        ]);
+        wait_for_checkpoint(&mut child, &ckpt);
+        send(signal, &child);
+        let o = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(code), "{signal}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{stderr}");
+        let samples = header_samples(&out);
+        let name = if code == 130 { "SIGINT" } else { "SIGTERM" };
+        assert!(
+            stderr.contains(&format!(
+                "interrupted by {name}: stopped after {samples} passes"
+            )),
+            "{stderr}"
+        );
+        // The final checkpoint holds the same passes as the image.
+        assert_eq!(Checkpoint::read(&ckpt).unwrap().film.passes(), samples);
+        // The header's count is the truth: an uninterrupted render of that many passes is the
+        // same image, bit for bit (the default sampler does not depend on the planned count).
+        let whole = dir.join(format!("{signal}-whole.exr"));
+        run(&[
+            "--resolution",
+            "32x32",
+            "--spp",
+            &samples.to_string(),
+            "--progress",
+            "none",
+            "-o",
+            s(&whole),
+        ]);
+        assert_bitwise_equal(&out, &whole);
+    }
+}
+
+#[test]
+fn a_resume_with_other_settings_is_refused_naming_the_difference() {
+    let dir = scratch("faults-resume-mismatch");
+    let ckpt = dir.join("c.ckpt");
+    let first = dir.join("first.exr");
+    let base = ["--resolution", "16x16", "--spp", "2", "--progress", "none"];
+    run(&[&base[..], &["--checkpoint", s(&ckpt), "-o", s(&first)]].concat());
+    let out = dir.join("never.exr");
+    let cases: [(&[&str], &str); 5] = [
+        (
+            &["--seed", "9"],
+            "written with seed = 0, this render has seed = 9",
+        ),
+        (
+            &["--sampler", "sobol"],
+            "written with sampler = random, this render has sampler = sobol",
+        ),
+        (
+            &["--max-depth", "4"],
+            "max depth = none, this render has max depth = 4",
+        ),
+        (
+            &["--resolution", "16x8"],
+            "resolution = 16x16, this render has resolution = 16x8",
+        ),
+        (
+            &["--spp", "3"],
+            "written with spp = 2, this render has spp = 3",
+        ),
+    ];
+    for (change, needle) in cases {
+        // `change` replaces the base value of its flag.
+        let mut args: Vec<&str> = Vec::new();
+        for pair in base.chunks(2) {
+            if !change.contains(&pair[0]) {
+                args.extend(pair);
+            }
+        }
+        args.extend(change);
+        args.extend(["--resume", s(&ckpt), "-o", s(&out)]);
+        let o = radiant().arg("render").args(&args).output().unwrap();
+        let t = text(&o);
+        assert!(!o.status.success(), "{change:?} resumed: {t}");
+        assert!(
+            t.contains(&format!("cannot resume from {}", ckpt.display())) && t.contains(needle),
+            "{change:?}: {t}"
+        );
+        assert!(!t.contains("panicked"), "{t}");
+    }
+    assert!(!out.exists());
+    // A finished checkpoint resumes to the same image with no further passes.
+    let again = dir.join("again.exr");
+    run(&[&base[..], &["--resume", s(&ckpt), "-o", s(&again)]].concat());
+    assert_bitwise_equal(&first, &again);
+}
