@@ -108,7 +108,7 @@ impl<'a> Reader<'a> {
             .map_err(|_| bad(self.path, format!("the {what} is not UTF-8")))
     }
     fn dvec3s(&mut self, n: usize, what: &str) -> Result<Vec<DVec3>> {
-        let bytes = self.take(n.checked_mul(24).unwrap_or(usize::MAX), what)?;
+        let bytes = self.take(n.saturating_mul(24), what)?;
         Ok(bytes
             .chunks_exact(24)
             .map(|c| {

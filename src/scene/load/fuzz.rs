@@ -197,6 +197,38 @@ fn light_section() -> BoxedStrategy<String> {
 }
 
 fn scene_toml() -> impl Strategy<Value = String> {
+    prop_oneof![4 => scene_toml_grammar(), 1 => mutated(VALID_TOML)]
+}
+
+/// Byte-level edits of a valid file (insert a token, delete a range, cut the file), for what the
+/// grammar cannot produce: broken quoting, split tokens, UTF-8 in odd places.
+fn mutated(base: &'static str) -> impl Strategy<Value = String> {
+    let token = prop::sample::select(vec![
+        "\"", "[", "]", "=", "\n", "/", "//", " ", "\t", "#", "é", "\u{0}", "\r", "nan", "-", ".",
+        "1e39", "[[mesh]]", "[camera]", "f", "v", "usemtl", "newmtl",
+    ]);
+    prop::collection::vec((any::<prop::sample::Index>(), 0u8..3, token), 1..6).prop_map(
+        move |edits| {
+            let mut b: Vec<char> = base.chars().collect();
+            for (at, op, token) in edits {
+                let i = at.index(b.len() + 1);
+                match op {
+                    0 => {
+                        b.splice(i..i, token.chars());
+                    }
+                    1 => {
+                        let end = (i + token.len()).min(b.len());
+                        b.drain(i.min(end)..end);
+                    }
+                    _ => b.truncate(i),
+                }
+            }
+            b.into_iter().collect()
+        },
+    )
+}
+
+fn scene_toml_grammar() -> impl Strategy<Value = String> {
     (
         prop_oneof![3 => Just(String::new()), 1 => Just("name = \"fuzz\"\n".to_string())],
         prop_oneof![9 => camera_section(), 1 => Just(String::new())],
@@ -225,17 +257,21 @@ const VALID_MTL: &str = "newmtl lamp\nKe 1 1 1\nnewmtl white\nKd 0.5 0.5 0.5\n";
 /// A loadable starting point (a downward lamp over a floor) followed by random lines, so that
 /// random statements meet a state with vertices and materials already defined.
 fn obj_text() -> impl Strategy<Value = String> {
-    (any::<bool>(), prop::collection::vec(obj_line(), 0..8)).prop_map(|(base, lines)| {
-        let head = if base { VALID_OBJ } else { "" };
-        format!("{head}{}\n", lines.join("\n"))
-    })
+    let grammar =
+        (any::<bool>(), prop::collection::vec(obj_line(), 0..12)).prop_map(|(base, lines)| {
+            let head = if base { VALID_OBJ } else { "" };
+            format!("{head}{}\n", lines.join("\n"))
+        });
+    prop_oneof![4 => grammar, 1 => mutated(VALID_OBJ)]
 }
 
 fn mtl_text() -> impl Strategy<Value = String> {
-    (any::<bool>(), prop::collection::vec(mtl_line(), 0..8)).prop_map(|(base, lines)| {
-        let head = if base { VALID_MTL } else { "" };
-        format!("{head}{}\n", lines.join("\n"))
-    })
+    let grammar =
+        (any::<bool>(), prop::collection::vec(mtl_line(), 0..8)).prop_map(|(base, lines)| {
+            let head = if base { VALID_MTL } else { "" };
+            format!("{head}{}\n", lines.join("\n"))
+        });
+    prop_oneof![4 => grammar, 1 => mutated(VALID_MTL)]
 }
 
 /// The property: loading never panics, every error names a file of the scene (or the scene as a
