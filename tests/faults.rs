@@ -236,3 +236,52 @@ fn a_resume_with_other_settings_is_refused_naming_the_difference() {
     run(&[&base[..], &["--resume", s(&ckpt), "-o", s(&again)]].concat());
     assert_bitwise_equal(&first, &again);
 }
+
+/// The library contract under the CLI: a render resumed from the film of its first passes has
+/// the very sums of an uninterrupted one, and a film of another size or more passes is refused.
+#[test]
+fn render_resumed_from_a_partial_film_has_the_uninterrupted_sums() {
+    use radiant::render::{render, RenderSettings, Silent};
+    let scene = radiant::scene::Scene::embedded("cornell-box").unwrap();
+    let settings = |spp, resume| RenderSettings {
+        spp: Some(spp),
+        resolution: Some((12, 10)),
+        sampler: radiant::sampling::SamplerKind::from_name("halton").unwrap(),
+        seed: 4,
+        resume,
+        ..Default::default()
+    };
+    let first = render(&scene, &settings(3, None), &mut Silent)
+        .unwrap()
+        .film;
+    let whole = render(&scene, &settings(7, None), &mut Silent).unwrap();
+    let resumed = render(&scene, &settings(7, Some(first.clone())), &mut Silent).unwrap();
+    assert_eq!(resumed.film, whole.film);
+    assert_eq!(resumed.stats.passes, 7);
+    assert_ne!(first, whole.film, "the comparison can fail");
+    // Through the checkpoint file format too.
+    let dir = scratch("faults-library-resume");
+    let path = dir.join("c.ckpt");
+    Checkpoint::save(&path, &[], &first).unwrap();
+    let back = Checkpoint::read(&path).unwrap().film;
+    let again = render(&scene, &settings(7, Some(back)), &mut Silent).unwrap();
+    assert_eq!(again.film, whole.film);
+
+    let small = radiant::film::Film::new(4, 4);
+    let e = render(&scene, &settings(7, Some(small)), &mut Silent)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("cannot resume a 4x4 film in a 12x10 render"),
+        "{e}"
+    );
+    let e = render(&scene, &settings(2, Some(first)), &mut Silent)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("cannot resume a film of 3 passes in a render of 2"),
+        "{e}"
+    );
+}
