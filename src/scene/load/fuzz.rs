@@ -298,8 +298,12 @@ fn load_never_panics(toml: &str, obj: &str, mtl: &str) -> std::result::Result<bo
             if std::env::var("RADIANT_FUZZ_VERBOSE").is_ok() {
                 println!("{msg}");
             }
+            // An absolute mesh path is used as written (`root.join` keeps it), and named so.
             prop_assert!(
-                msg.contains("mem/") || msg.starts_with("scene:") || msg.starts_with("settings:"),
+                msg.contains("mem/")
+                    || msg.starts_with('/')
+                    || msg.starts_with("scene:")
+                    || msg.starts_with("settings:"),
                 "message names no file: {msg}"
             );
             Ok(false)
@@ -343,6 +347,24 @@ fn run(cases: u32, seed: u64) -> (u32, u32) {
         panic!("fuzz found a failing input: {e}");
     }
     (total.get(), loaded.get())
+}
+
+/// Found by the long run (seed 1000, 7 s in): `file = "/m.obj"`. Not a crash: an absolute mesh
+/// path is used as written and the message names it; the property was too narrow ("mem/" only).
+#[test]
+fn absolute_mesh_path_is_named_as_written() {
+    let toml = VALID_TOML.replace("\"m.obj\"", "\"/m.obj\"");
+    let e = load_with(
+        &MapResolver {
+            root: PathBuf::from("mem"),
+            files: vec![("scene.toml".into(), toml)],
+        },
+        Path::new("scene.toml"),
+        "mem",
+    )
+    .unwrap_err()
+    .to_string();
+    assert_eq!(e, "/m.obj: cannot read: no such file");
 }
 
 #[test]
