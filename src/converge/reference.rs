@@ -322,6 +322,7 @@ pub fn render_reference(
             threads: job.threads,
             max_depth: None,
             ir: Default::default(),
+            resume: None,
         };
         let out = render(scene, &settings, observer)?;
         if out.stats.passes != passes {

@@ -313,6 +313,7 @@ pub fn run_method(
         threads: settings.threads,
         max_depth: None,
         ir: Default::default(),
+        resume: None,
     };
     let checkpoints = checkpoint_times(budget, settings.checkpoints);
     let mut observer = SnapshotObserver::new(display, target, mask, checkpoints);

@@ -11,10 +11,14 @@
 //! nothing measurable, and each pixel's sum is added in pass order by exactly one thread, so a
 //! render is bitwise identical for any thread count.
 
+mod checkpoint;
 mod exr;
 mod image;
 mod png;
 
+pub use self::checkpoint::{
+    fingerprint as checkpoint_fingerprint, Checkpoint, CHECKPOINT_MAGIC, CHECKPOINT_VERSION,
+};
 pub(crate) use self::exr::write_atomically;
 pub use self::exr::{read_exr, write_exr, ImageMetadata};
 pub use self::image::Image;
