@@ -14,7 +14,7 @@
 use super::{equal_spp_table, render_path_traced, EqualSppTable};
 use crate::camera::Camera;
 use crate::error::Result;
-use crate::film::{write_png_preview, Image};
+use crate::film::Image;
 use crate::sampling::SamplerKind;
 use crate::scene::Scene;
 use glam::Vec2;
@@ -124,14 +124,7 @@ impl CornellStudy {
     /// # Errors
     /// A file cannot be written.
     pub fn write_pictures(&self, out: &Path) -> Result<()> {
-        write_png_preview(&out.join("cornell-reference.png"), &self.reference)?;
-        for (kind, spp, image) in &self.table.images {
-            write_png_preview(
-                &out.join(format!("cornell-{}-{spp}spp.png", kind.name())),
-                image,
-            )?;
-        }
-        Ok(())
+        self.table.write_pictures(out, "cornell", &self.reference)
     }
 
     /// The table as markdown.

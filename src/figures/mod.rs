@@ -282,6 +282,21 @@ pub fn equal_spp_table(
 }
 
 impl EqualSppTable {
+    /// `<stem>-reference.png` and `<stem>-<sampler>-<spp>spp.png` (sRGB previews) into `out`.
+    ///
+    /// # Errors
+    /// A file cannot be written.
+    pub fn write_pictures(&self, out: &Path, stem: &str, reference: &Image) -> Result<()> {
+        crate::film::write_png_preview(&out.join(format!("{stem}-reference.png")), reference)?;
+        for (kind, spp, image) in &self.images {
+            crate::film::write_png_preview(
+                &out.join(format!("{stem}-{}-{spp}spp.png", kind.name())),
+                image,
+            )?;
+        }
+        Ok(())
+    }
+
     /// The RMSE of `kind` at `spp` (all pixels, masked pixels).
     pub fn rmse(&self, kind: SamplerKind, spp: u32) -> Option<(f64, f64)> {
         let column = self.spps.iter().position(|&s| s == spp)?;

@@ -18,7 +18,7 @@
 use super::{equal_spp_table, render_path_traced, EqualSppTable};
 use crate::camera::CameraDesc;
 use crate::error::Result;
-use crate::film::{write_png_preview, Image};
+use crate::film::Image;
 use crate::material::MaterialParams;
 use crate::sampling::SamplerKind;
 use crate::scene::{LoadStats, RenderDefaults, Scene, SceneDescription, TriangleMesh};
@@ -194,14 +194,8 @@ impl SoftShadowStudy {
     /// # Errors
     /// A file cannot be written.
     pub fn write_pictures(&self, out: &Path) -> Result<()> {
-        write_png_preview(&out.join("soft-shadow-reference.png"), &self.reference)?;
-        for (kind, spp, image) in &self.table.images {
-            write_png_preview(
-                &out.join(format!("soft-shadow-{}-{spp}spp.png", kind.name())),
-                image,
-            )?;
-        }
-        Ok(())
+        self.table
+            .write_pictures(out, "soft-shadow", &self.reference)
     }
 
     /// The table as markdown.
