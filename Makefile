@@ -20,7 +20,7 @@ deps:
 # Methods are INTEGRATOR:SAMPLER; the first is the baseline of the ratios. The reference is
 # rendered by `radiant reference` only when missing (64x64: small enough to keep in git);
 # `make converge-reference` resumes or extends it to CONVERGE_REF_SPP.
-CONVERGE_METHODS ?= path:sobol path:halton path:random
+CONVERGE_METHODS ?= ir:sobol path:sobol path:halton path:random
 CONVERGE_BUDGET ?= 20
 CONVERGE_RES ?= 64x64
 CONVERGE_REF_SPP ?= 32768
@@ -48,3 +48,19 @@ ir-figures: deps
 	cargo build --release --quiet
 	cd docs/instant-radiosity && ../../target/release/radiant render --integrator ir-clamped --sampler sobol --passes $(IR_FIGURE_PASSES) --progress none -o ir-clamped.exr
 	cd docs/instant-radiosity && ../../target/release/radiant render --integrator ir --sampler sobol --passes $(IR_FIGURE_PASSES) --residual-map residual-rays.png --progress none -o ir.exr
+
+# Issue 4's equal-time test: instant radiosity against the path tracer with each sampler on the
+# Cornell box at 256x256, 32 s each (snapshots at 1, 2, 4, 8, 16, 32 s), against a path-traced
+# reference (rendered by `radiant reference` when missing: slow, about 10 minutes idle).
+EQUAL_TIME_DIR := docs/instant-radiosity/equal-time
+EQUAL_TIME_REF := docs/instant-radiosity/cornell-box-256x256-reference.exr
+EQUAL_TIME_METHODS ?= ir:sobol path:sobol path:halton path:lattice path:random
+.PHONY: ir-equal-time
+ir-equal-time: deps $(EQUAL_TIME_REF)
+	cargo run --release --quiet -- converge cornell-box --reference $(EQUAL_TIME_REF) \
+		$(foreach m,$(EQUAL_TIME_METHODS),--method $(m)) --budget 32 --checkpoints 6 \
+		--out $(EQUAL_TIME_DIR) --progress plain --regenerate-with "make ir-equal-time"
+
+$(EQUAL_TIME_REF):
+	cargo run --release --quiet -- reference cornell-box --spp 8192 --chunk 2048 \
+		--resolution 256x256 -o $@ --progress plain
