@@ -58,8 +58,9 @@ pub const SAFETY_DEPTH: u32 = 1024;
 pub const DEFAULT_VPL_PATHS: u32 = 32;
 /// Default camera samples per pixel per pass (= VPL subsets).
 pub const DEFAULT_SUBSETS: u32 = 8;
-/// Shadow rays handed to Embree at once (packets of 8 inside).
-const SHADOW_BATCH: usize = 64;
+/// Shadow rays handed to Embree at once (two packets of 8): a subset holds about N·v/S VPLs
+/// (≈ 13 at the defaults), and the stack buffers are re-initialised per gather, so small is fast.
+const SHADOW_BATCH: usize = 16;
 
 /// How the weak singularity is treated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -444,6 +445,10 @@ impl InstantRadiosity {
         let frame = Frame::from_normal(y.ns);
         let wo_local = frame.to_local(wo);
         let side = wo.dot(y.ng);
+        let receiver_diffuse = match bsdf {
+            crate::material::Bsdf::Diffuse(d) => Some(d.albedo * std::f32::consts::FRAC_1_PI),
+            _ => None,
+        };
         // Every VPL that passes the side test lies on wo's side of y: one origin serves them all.
         let origin = offset_ray_origin(y.p, y.ng, wo);
         let mut rays = [Ray::new(Vec3::ZERO, Vec3::Z); SHADOW_BATCH];
@@ -462,9 +467,16 @@ impl InstantRadiosity {
             *queued = 0;
         };
         for vpl in pass.subset(subset) {
-            let Some(value) =
-                self.unoccluded_contribution(scene, vpl, y, bsdf, &frame, wo_local, side)
-            else {
+            let Some(value) = self.unoccluded_contribution(
+                scene,
+                vpl,
+                y,
+                bsdf,
+                &frame,
+                wo_local,
+                side,
+                receiver_diffuse,
+            ) else {
                 continue;
             };
             rays[queued] = Ray::segment(origin, vpl.target);
@@ -493,6 +505,7 @@ impl InstantRadiosity {
         frame: &Frame,
         wo_local: Vec3,
         side: f32,
+        receiver_diffuse: Option<Vec3>,
     ) -> Option<Vec3> {
         let d = vpl.p - y.p;
         let d2 = d.length_squared();
@@ -505,16 +518,33 @@ impl InstantRadiosity {
             return None;
         }
         let cos_y = w.dot(y.ns);
-        let (radiated, cos_x, bounded) = match vpl.kind {
-            VplKind::Emitter { light, delta } => {
-                let e = scene.lights().lights()[light as usize].emitted_toward(vpl.p, -w);
+        let (radiated, cos_x, bounded) = match (vpl.uniform, vpl.kind) {
+            // Fast paths: a diffuse VPL or an area-emitter VPL radiates the same everywhere on its
+            // lit side (flux already folded in).
+            (Some(u), VplKind::Surface { wi, .. }) => {
+                let cos_x = (-w).dot(vpl.frame.n);
+                if (-w).dot(vpl.ng) * wi.dot(vpl.ng) <= 0.0 || cos_x * wi.dot(vpl.frame.n) <= 0.0 {
+                    return None;
+                }
+                (u, cos_x, true)
+            }
+            (Some(u), VplKind::Emitter { .. }) => {
+                let cos_x = (-w).dot(vpl.frame.n);
+                if cos_x <= 0.0 {
+                    return None;
+                }
+                (u, cos_x, true)
+            }
+            (None, VplKind::Emitter { light, delta }) => {
+                let e =
+                    vpl.flux * scene.lights().lights()[light as usize].emitted_toward(vpl.p, -w);
                 if delta {
                     (e, 1.0, false)
                 } else {
                     (e, (-w).dot(vpl.frame.n), true)
                 }
             }
-            VplKind::Surface { material, wi } => {
+            (None, VplKind::Surface { material, wi }) => {
                 // A VPL lights only the side of its surface the light arrived on: no leaks.
                 if (-w).dot(vpl.ng) * wi.dot(vpl.ng) <= 0.0 {
                     return None;
@@ -525,13 +555,18 @@ impl InstantRadiosity {
                     f.to_local(wi),
                     TransportMode::Radiance,
                 );
-                (fv, (-w).dot(f.n), true)
+                (vpl.flux * fv, (-w).dot(f.n), true)
             }
         };
         if !(radiated.max_element() > 0.0) {
             return None;
         }
-        let f_y = bsdf.eval(wo_local, frame.to_local(w), TransportMode::Radiance);
+        // A diffuse receiver: ρ/π on the side it is seen from, without a frame change.
+        let f_y = match receiver_diffuse {
+            Some(f) if cos_y * wo_local.z > 0.0 => f,
+            Some(_) => return None,
+            None => bsdf.eval(wo_local, frame.to_local(w), TransportMode::Radiance),
+        };
         if !(f_y.max_element() > 0.0) {
             return None;
         }
@@ -541,7 +576,7 @@ impl InstantRadiosity {
         } else {
             g
         };
-        let value = vpl.flux * radiated * f_y * g;
+        let value = radiated * f_y * g;
         (value.max_element() > 0.0 && value.is_finite()).then_some(value)
     }
 }

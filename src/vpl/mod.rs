@@ -58,6 +58,15 @@ impl Vpl {
             frame,
             flux,
             kind,
+            uniform: None,
+        }
+    }
+
+    /// The same VPL, known to radiate `radiated` uniformly over its lit side.
+    pub fn radiating_uniformly(self, radiated: Vec3) -> Self {
+        Vpl {
+            uniform: Some(self.flux * radiated),
+            ..self
         }
     }
 }
@@ -99,6 +108,10 @@ pub struct Vpl {
     pub flux: Vec3,
     /// What it radiates.
     pub kind: VplKind,
+    /// flux × what it radiates, when that is the same toward every receiver on its lit side (a
+    /// diffuse surface: α ρ/π; an area emitter: α L_e), so the gather skips the BSDF or light
+    /// evaluation; `None` for glossy surfaces and point or spot lights.
+    pub uniform: Option<Vec3>,
 }
 
 /// The VPLs of one pass, grouped into interleaved subsets, plus the pass's caustic splats.
