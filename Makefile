@@ -46,8 +46,8 @@ converge-reference: deps
 IR_FIGURE_PASSES ?= 32
 ir-figures: deps
 	cargo build --release --quiet
-	cd docs/instant-radiosity && ../../target/release/radiant render --integrator ir-clamped --sampler sobol --passes $(IR_FIGURE_PASSES) --progress none -o ir-clamped.exr
-	cd docs/instant-radiosity && ../../target/release/radiant render --integrator ir --sampler sobol --passes $(IR_FIGURE_PASSES) --residual-map residual-rays.png --progress none -o ir.exr
+	cd docs/instant-radiosity && ../../target/release/radiant render --integrator ir-clamped --sampler sobol --passes $(IR_FIGURE_PASSES) --progress none -o ../../target/ir-clamped.exr && mv ../../target/ir-clamped.png ir-clamped.png
+	cd docs/instant-radiosity && ../../target/release/radiant render --integrator ir --sampler sobol --passes $(IR_FIGURE_PASSES) --residual-map residual-rays.png --progress none -o ../../target/ir.exr && mv ../../target/ir.png ir.png
 
 # Issue 4's equal-time test: instant radiosity against the path tracer with each sampler on the
 # Cornell box at 256x256, 32 s each (snapshots at 1, 2, 4, 8, 16, 32 s), against a path-traced
