@@ -58,7 +58,7 @@ EQUAL_TIME_METHODS ?= ir:sobol path:sobol path:halton path:lattice path:random
 .PHONY: ir-equal-time
 ir-equal-time: deps $(EQUAL_TIME_REF)
 	cargo run --release --quiet -- converge cornell-box --reference $(EQUAL_TIME_REF) \
-		$(foreach m,$(EQUAL_TIME_METHODS),--method $(m)) --budget 32 --checkpoints 6 \
+		$(foreach m,$(EQUAL_TIME_METHODS),--method $(m)) --budget 32 --checkpoints 6 --seed 1 \
 		--out $(EQUAL_TIME_DIR) --progress plain --regenerate-with "make ir-equal-time"
 
 $(EQUAL_TIME_REF):
