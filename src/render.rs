@@ -20,6 +20,9 @@ use glam::{DVec3, Vec2, Vec3};
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
 
+mod fireflies;
+pub use fireflies::{luminance, FIREFLY_STOPS};
+
 /// Everything that configures a render beyond the scene.
 ///
 /// # Parameters
@@ -107,6 +110,11 @@ pub struct RenderStats {
     pub plan: String,
     /// Threads used.
     pub threads: usize,
+    /// Fireflies summed over all passes: pixels whose pass value is at least [`FIREFLY_STOPS`]
+    /// stops above the pass's median non-zero pixel (see `render/fireflies.rs`).
+    pub fireflies: u64,
+    /// The most fireflies in any one pass.
+    pub max_pass_fireflies: u64,
 }
 
 impl RenderStats {
@@ -192,6 +200,7 @@ pub fn render(
     let mut film = Film::new(width, height);
     let mut residual_rays = vec![0u64; width as usize * height as usize];
     let mut rays = RayCounts::default();
+    let (mut fireflies, mut max_pass_fireflies) = (0u64, 0u64);
     let start = Instant::now();
     let mut batch: u64 = 1;
     let mut cancelled = false;
@@ -221,7 +230,7 @@ pub fn render(
             break;
         }
         let batch_start = Instant::now();
-        let (batch_rays, pass_sums) = pool.install(|| {
+        let (batch_rays, pass_sums, pass_fireflies) = pool.install(|| {
             render_passes(
                 scene,
                 &integrator,
@@ -234,6 +243,10 @@ pub fn render(
             )
         });
         rays.add(&batch_rays);
+        fireflies += pass_fireflies.iter().sum::<u64>();
+        max_pass_fireflies = pass_fireflies
+            .into_iter()
+            .fold(max_pass_fireflies, u64::max);
         film.finish_passes(count);
         let pixels = (width as f64) * (height as f64);
         for sum in pass_sums {
@@ -271,6 +284,8 @@ pub fn render(
         cancelled,
         plan,
         threads,
+        fireflies,
+        max_pass_fireflies,
     };
     Ok(RenderOutput {
         film,
@@ -280,8 +295,8 @@ pub fn render(
     })
 }
 
-/// Adds passes `first .. first + count` to every pixel; returns the rays traced and each pass's
-/// sum over all pixels (summed row by row in row order: deterministic).
+/// Adds passes `first .. first + count` to every pixel; returns the rays traced, each pass's
+/// sum over all pixels (summed row by row in row order: deterministic) and each pass's fireflies.
 fn render_passes(
     scene: &Scene,
     integrator: &Integrator,
@@ -291,7 +306,7 @@ fn render_passes(
     first: u64,
     count: u64,
     residual_rays: &mut [u64],
-) -> (RayCounts, Vec<DVec3>) {
+) -> (RayCounts, Vec<DVec3>, Vec<u64>) {
     // Every pass of the batch is prepared first (in parallel: a pass depends on its index only).
     let passes: Vec<PassData> = (first..first + count)
         .into_par_iter()
@@ -303,14 +318,19 @@ fn render_passes(
     }
     let width = film.width() as usize;
     let per_pass = integrator.samples_per_pass();
+    let histograms: Vec<_> = (0..count)
+        .map(|_| fireflies::PassHistogram::new())
+        .collect();
     let traced = film
         .rows_mut()
         .zip(residual_rays.par_chunks_mut(width.max(1)))
         .map(|(mut row, residual_row)| {
             let mut counts = RayCounts::default();
             let mut row_sums = vec![DVec3::ZERO; count as usize];
-            for ((pass, data), row_sum) in
-                (first..first + count).zip(&passes).zip(row_sums.iter_mut())
+            for (((pass, data), row_sum), histogram) in (first..first + count)
+                .zip(&passes)
+                .zip(row_sums.iter_mut())
+                .zip(&histograms)
             {
                 let splat = data.splat().map(|s| &s[row.y as usize * width..][..width]);
                 for x in 0..row.width() {
@@ -337,6 +357,7 @@ fn render_passes(
                         counts.invalid_samples += 1;
                     }
                     row.add(x, value);
+                    histogram.record(value);
                     *row_sum += value.as_dvec3();
                     residual_row[x as usize] += counts.residual - residual_before;
                 }
@@ -351,5 +372,6 @@ fn render_passes(
             *total += row;
         }
     }
-    (prepared, pass_sums)
+    let pass_fireflies = histograms.iter().map(|h| h.fireflies()).collect();
+    (prepared, pass_sums, pass_fireflies)
 }

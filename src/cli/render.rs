@@ -147,6 +147,12 @@ pub fn render_command(args: RenderArgs) -> Result<ExitCode> {
         s.rays_per_second() * 1e-6,
         s.threads
     );
+    eprintln!(
+        "  fireflies: {} pixel values >= 2^{} x their pass median (at most {} in one pass)",
+        s.fireflies,
+        radiant::render::FIREFLY_STOPS,
+        s.max_pass_fireflies
+    );
     let ls = scene.stats();
     eprintln!(
         "  scene: {} triangles, {} lights, {} degenerate triangles skipped{}",
