@@ -7,6 +7,10 @@
 //! Hit points are recomputed from the barycentrics rather than `origin + t·dir`: the barycentric
 //! form lies on the triangle up to rounding of the vertices, which keeps the offsets of
 //! [`crate::geometry::offset_ray_origin`] valid far from the ray origin.
+//!
+//! Geometry far from the world origin is **re-centred** when the scene is built (camera and lights
+//! move with it, which leaves the image unchanged): f32 precision, and so every ray offset, follows
+//! the magnitude of the coordinates, not the scene's size ([`recentring_origin`], [`Scene::origin`]).
 
 pub mod load;
 
@@ -18,7 +22,7 @@ use crate::error::{Error, Result};
 use crate::geometry::Ray;
 use crate::light::LightSet;
 use crate::material::Material;
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 use std::path::{Path, PathBuf};
 
 /// A point where a ray met a surface.
@@ -60,6 +64,8 @@ pub struct Scene {
     /// Unit geometric normal per triangle.
     normals: Vec<Vec3>,
     materials: Vec<Material>,
+    /// World position of the scene's coordinate origin (see [`Scene::origin`]).
+    origin: Vec3,
     lights: LightSet,
     accel: Accel,
     features: Features,
@@ -98,15 +104,27 @@ impl Scene {
         let SceneDescription {
             name,
             source,
-            camera,
+            mut camera,
             resolution,
             render,
-            mesh,
+            mut mesh,
             materials,
-            point_lights,
-            spot_lights,
+            mut point_lights,
+            mut spot_lights,
             stats,
         } = desc;
+        let origin = recentring_origin(&mesh.positions);
+        if origin != Vec3::ZERO {
+            let shift = |p: &mut Vec3| *p = (p.as_dvec3() - origin.as_dvec3()).as_vec3();
+            mesh.positions.iter_mut().for_each(shift);
+            shift(&mut camera.eye);
+            shift(&mut camera.target);
+            point_lights.iter_mut().for_each(|l| shift(&mut l.position));
+            for l in &mut spot_lights {
+                shift(&mut l.position);
+                shift(&mut l.target);
+            }
+        }
         load::validate_resolution(resolution.0, resolution.1)?;
         let mut notes = Vec::new();
         let mut built = Vec::with_capacity(materials.len());
@@ -178,6 +196,7 @@ impl Scene {
         Ok(Scene {
             name,
             source,
+            origin,
             camera,
             resolution,
             defaults: render,
@@ -244,6 +263,13 @@ impl Scene {
             triangle: prim,
             material: self.mesh.material[prim as usize],
         }
+    }
+
+    /// Where the scene's coordinate origin lies in the description's (world) coordinates:
+    /// everything the scene holds and returns (mesh, camera, lights, hits) is in world − origin.
+    /// Zero unless the geometry lies far from the world origin (see [`recentring_origin`]).
+    pub fn origin(&self) -> DVec3 {
+        self.origin.as_dvec3()
     }
 
     /// Scene name.
@@ -318,5 +344,52 @@ impl Scene {
     /// What loading counted (triangles, degenerate ones skipped, …).
     pub fn stats(&self) -> &LoadStats {
         &self.stats
+    }
+}
+
+/// The origin a scene is re-centred on: the centre of the bounding box of `positions` (rounded
+/// to f32, so the shift is the same for every point), when that centre lies farther from the
+/// world origin than the box's diagonal, else zero.
+///
+/// Why: ray-origin offsets, intersection and hit-point precision scale with the *magnitude* of
+/// the coordinates (an f32 ULP at 1e6 is 1/16; 256 ULPs of offset are 16 units), not with the
+/// scene's size. A 556-unit box moved to 1e6 rendered with 16-unit offsets leaks light through
+/// its corners (image rmse 5e-3 for `ir`, 2e-2 for `path`, against 2e-2 seed-to-seed noise).
+/// Translating everything, camera and lights included, is exact for the image. Scenes whose
+/// box contains or nearly contains the origin (|centre| ≤ diagonal: at most a factor 2 of
+/// precision to gain) are left untouched, so their renders stay bitwise identical.
+/// The shift is computed in f64 and rounded once per coordinate.
+pub fn recentring_origin(positions: &[Vec3]) -> Vec3 {
+    let (lo, hi) = positions.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(p.as_dvec3()), hi.max(p.as_dvec3())),
+    );
+    if !(lo.x <= hi.x) {
+        return Vec3::ZERO; // no geometry
+    }
+    let centre = (lo + hi) * 0.5;
+    if centre.length() > (hi - lo).length() {
+        centre.as_vec3()
+    } else {
+        Vec3::ZERO
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recentring_only_moves_geometry_far_from_the_origin() {
+        let near = [Vec3::ZERO, Vec3::new(556.0, 548.8, 559.2)];
+        assert_eq!(recentring_origin(&near), Vec3::ZERO);
+        assert_eq!(recentring_origin(&[]), Vec3::ZERO);
+        let far = near.map(|p| p + Vec3::splat(1e6));
+        let o = recentring_origin(&far);
+        assert_eq!(o, Vec3::new(1e6 + 278.0, 1e6 + 274.4, 1e6 + 279.6));
+        // After the shift the box is centred: its coordinates are small again.
+        for p in far {
+            assert!((p.as_dvec3() - o.as_dvec3()).abs().max_element() < 280.0);
+        }
     }
 }
