@@ -12,3 +12,5 @@ mod converge;
 mod cornell;
 /// Instant radiosity: agreement, convergence, bounding and compensation.
 mod instant_radiosity;
+/// Hostile scenes (scenes/stiff): no NaN, Inf or negative value, and known answers.
+mod stability;
