@@ -40,6 +40,17 @@ impl Ray {
         }
     }
 
+    /// A ray leaving a point `p` that has no surface normal (a point or spot light) but may lie
+    /// on a surface (a light placed exactly on a wall): the segment starts at
+    /// t_min = [`point_self_intersection_distance`]`(p) / |dir|`, so the surface through `p` is not
+    /// hit at the rounding of t = 0, while any surface farther away is.
+    pub fn leaving_point(p: Vec3, dir: Vec3) -> Self {
+        Ray {
+            t_min: point_self_intersection_distance(p) / dir.length(),
+            ..Ray::new(p, dir)
+        }
+    }
+
     /// A ray leaving surface point `p` (geometric normal `ng`) in direction `dir`; the origin is
     /// offset to the side of the surface `dir` points to (the far side for transmission).
     pub fn spawn(p: Vec3, ng: Vec3, dir: Vec3) -> Self {
@@ -83,6 +94,16 @@ impl Ray {
     pub fn at(&self, t: f32) -> Vec3 {
         self.origin + self.dir * t
     }
+}
+
+/// How far a hit on a surface through `p` can be computed from `p` by rounding alone, with the
+/// constants of [`offset_ray_origin`]: 256 ULPs of the largest coordinate of `p`, and at least
+/// 2^-16 · √3 (the fixed offset near the origin, on all three axes). Along directions within
+/// about 1/256 rad of the surface the rounding of t can exceed this (a set of tiny measure).
+pub fn point_self_intersection_distance(p: Vec3) -> f32 {
+    let m = p.abs().max_element();
+    let ulp = f32::from_bits(m.to_bits() + 1) - m;
+    (256.0 * ulp).max(3f32.sqrt() / 65536.0)
 }
 
 /// Wächter–Binder origin offset: `p` moved off its surface (geometric normal `ng`) to the side that
@@ -136,6 +157,17 @@ pub fn offset_ray_origin(p: Vec3, ng: Vec3, dir: Vec3) -> Vec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_ray_leaving_a_point_on_a_surface_does_not_hit_that_surface() {
+        let p = Vec3::new(0.5, 0.0, 0.5); // on the plane y = 0
+        let d = Vec3::new(0.3, 1.0, -0.2);
+        let r = Ray::leaving_point(p, d);
+        // The plane's hit at t = 0 (and its rounding) is below t_min; a plane 1e-3 away is not.
+        assert!(r.t_min > 0.0 && r.t_min * d.length() < 1e-4);
+        let far = Vec3::new(3e5, 1e6, -2e5);
+        assert!(point_self_intersection_distance(far) >= 256.0 * 0.0625);
+    }
 
     #[test]
     fn offset_moves_to_the_side_of_the_direction() {

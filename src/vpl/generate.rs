@@ -112,7 +112,8 @@ fn trace_light_path(
         return;
     }
     let mut ray = if delta {
-        Ray::new(emission.p, emission.dir)
+        // A point light may lie exactly on a surface: t = 0 there is not a hit.
+        Ray::leaving_point(emission.p, emission.dir)
     } else {
         Ray::spawn(emission.p, emission.n, emission.dir)
     };
