@@ -480,6 +480,21 @@ impl InstantRadiosity {
         total * scale
     }
 
+    /// min{G, b} for a bounded VPL contribution, with the bound asserted in debug builds. G is
+    /// asserted not to be NaN first, because `f32::min(NaN, b)` is b: a NaN would pass as a
+    /// perfectly bounded value and hide its cause.
+    #[inline]
+    fn bounded_geometric_term(&self, g: f32) -> f32 {
+        debug_assert!(!g.is_nan(), "geometric term is NaN");
+        let bounded = clamp_bound(g, self.bound);
+        debug_assert!(
+            bounded <= self.bound,
+            "min{{G, b}} = {bounded} > b = {}",
+            self.bound
+        );
+        bounded
+    }
+
     /// L_j f_r min{G, b} of one VPL at y, before visibility; `None` when it is exactly zero (no
     /// shadow ray is spent on it).
     #[allow(clippy::too_many_arguments)]
@@ -537,7 +552,7 @@ impl InstantRadiosity {
         }
         let g = geometric_term(cos_x, cos_y, d2);
         let g = if bounded {
-            clamp_bound(g, self.bound)
+            self.bounded_geometric_term(g)
         } else {
             g
         };
@@ -593,6 +608,131 @@ mod tests {
         let b = automatic_bound(1000.0);
         assert!((automatic_bound(1.0) / b - 1e6).abs() < 1.0);
         assert_eq!(residual_range(1.0, b), 100.0);
+    }
+
+    fn cornell(bounding: Bounding, bound: Option<f32>) -> (Scene, InstantRadiosity) {
+        let scene = Scene::embedded("cornell-box").unwrap();
+        let ir = InstantRadiosity::new(bounding, bound, None, None, &scene).unwrap();
+        (scene, ir)
+    }
+
+    #[test]
+    fn every_bounded_contribution_uses_g_at_most_b() {
+        for b in [1e-30f32, 1e-3, 1.0, 1e30, f32::INFINITY] {
+            let (_, ir) = cornell(Bounding::Compensated, Some(b));
+            for g in [
+                0.0f32,
+                1e-45,
+                1e-20,
+                0.5,
+                1.0,
+                2.0,
+                1e20,
+                f32::MAX,
+                f32::INFINITY,
+            ] {
+                let gb = ir.bounded_geometric_term(g);
+                assert!(gb <= b && gb <= g, "g {g} b {b}: {gb}");
+            }
+        }
+        // And on the pass's VPLs seen from the pass's own VPL positions (creases included):
+        // each contribution is at most flux · f_vpl · f_y · b, checked through its G alone.
+        let (scene, ir) = cornell(Bounding::Clamped, Some(1e-6));
+        let sampler = Sampler::new(crate::sampling::SamplerKind::Sobol, 1, (8, 8));
+        let camera = Camera::new(scene.camera(), 8, 8).unwrap();
+        let pass = ir.prepare_pass(&scene, &sampler, &camera, 0);
+        let mut checked = 0;
+        for y in &pass.vpls {
+            if !matches!(y.kind, VplKind::Surface { .. }) {
+                continue;
+            }
+            for x in &pass.vpls {
+                let d2 = (x.p - y.p).length_squared();
+                if d2 > 0.0 {
+                    let w = (x.p - y.p) / d2.sqrt();
+                    let g = geometric_term(w.dot(x.frame.n), w.dot(y.frame.n), d2);
+                    assert!(ir.bounded_geometric_term(g) <= 1e-6);
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 100, "{checked} pairs");
+    }
+
+    #[cfg(debug_assertions)]
+    #[test]
+    #[should_panic(expected = "geometric term is NaN")]
+    fn a_nan_geometric_term_is_caught_in_debug_builds() {
+        let (_, ir) = cornell(Bounding::Compensated, Some(1.0));
+        ir.bounded_geometric_term(f32::NAN);
+    }
+
+    #[test]
+    fn a_vpl_exactly_on_the_shaded_point_contributes_nothing_and_no_nan() {
+        for bounding in [Bounding::Compensated, Bounding::Unbounded] {
+            let (scene, ir) = cornell(bounding, None);
+            let camera = Camera::new(scene.camera(), 8, 8).unwrap();
+            let y = scene
+                .intersect(&camera.generate_ray(glam::Vec2::new(4.0, 6.0)))
+                .unwrap();
+            let wo = -camera
+                .generate_ray(glam::Vec2::new(4.0, 6.0))
+                .dir
+                .normalize();
+            let bsdf = &scene.material(y.material).bsdf;
+            let frame = Frame::from_normal(y.ns);
+            let side = wo.dot(y.ng);
+            let n = if side > 0.0 { y.ng } else { -y.ng };
+            let tangent = frame.to_world(Vec3::X);
+            let vpl_at = |p: Vec3, facing: Vec3| {
+                let vpl = Vpl::new(
+                    p,
+                    facing,
+                    facing,
+                    facing,
+                    Vec3::ONE,
+                    VplKind::Surface {
+                        material: y.material,
+                        wi: facing,
+                    },
+                );
+                let c = ir.unoccluded_contribution(
+                    &scene,
+                    &vpl,
+                    &y,
+                    bsdf,
+                    &frame,
+                    frame.to_local(wo),
+                    side,
+                );
+                if let Some(c) = c {
+                    assert!(c.is_finite() && c.min_element() >= 0.0, "{p}: {c}");
+                }
+                c
+            };
+            // Distance 0 has no direction: no contribution, and no 0/0.
+            assert!(vpl_at(y.p, n).is_none());
+            // From below the spacing of the coordinates (ULP ≈ 6e-5 mm at 500 mm) to 10 mm.
+            for d in [1e-30f32, 1e-3, 1e-1, 10.0] {
+                // In the surface's own plane both cosines are 0: G = 0, nothing to add.
+                assert!(vpl_at(y.p + tangent * d, n).is_none(), "{d}");
+                // Facing y from just above: G = 1/d² → min{G, b} = b, finite (d = 1e-30 is
+                // absorbed by rounding: distance 0 again). Unbounded, a G that overflowed
+                // to ∞ would be left out by the VPL sum's `is_finite` guard.
+                let above = vpl_at(y.p + n * d, -n);
+                if bounding == Bounding::Compensated && y.p + n * d != y.p {
+                    let c = above.expect("a bounded contribution");
+                    let f = bsdf.eval(
+                        frame.to_local(wo),
+                        frame.to_local(n),
+                        TransportMode::Radiance,
+                    );
+                    let f_vpl = bsdf.eval(Vec3::Z, Vec3::Z, TransportMode::Radiance);
+                    let most = f * f_vpl * ir.bound();
+                    assert!(c.cmple(most * 1.0001).all(), "{d}: {c} > {most}");
+                }
+            }
+        }
     }
 
     #[test]
