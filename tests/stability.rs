@@ -181,6 +181,14 @@ fn furnace_of_albedo_099_has_radiance_le_over_one_minus_rho() {
             m.std_error,
             4.0,
         );
+        // Roulette, not the safety depth, ends the paths (light paths included), up to the
+        // cap's own rate (see `safety_cap_allowance`).
+        let out = render(&scene, &small(kind, 2, 16, 2), &mut Silent).unwrap();
+        assert!(
+            out.stats.rays.capped_paths <= safety_cap_allowance("furnace-albedo-099"),
+            "furnace 0.99 {kind:?}: {} capped",
+            out.stats.rays.capped_paths
+        );
     }
 }
 
@@ -307,4 +315,48 @@ fn fireflies_are_counted_where_unbounded_vpls_spike_and_not_elsewhere() {
     assert!(spiky.stats.fireflies > 0);
     assert!(spiky.stats.max_pass_fireflies <= spiky.stats.fireflies);
     assert_eq!(flat.stats.fireflies, 0);
+}
+
+/// Every stiff scene, every integrator (the biased and raw VPL variants too), 2 passes: no NaN,
+/// Inf or negative value, no path cut by the safety depth.
+#[test]
+fn every_stiff_scene_is_valid_with_every_integrator() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/stiff");
+    let mut names: Vec<String> = std::fs::read_dir(&root)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().join("scene.toml").is_file())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert!(names.len() >= 12, "{names:?}");
+    for name in &names {
+        let scene = stiff(name);
+        for kind in IntegratorKind::ALL.iter().copied() {
+            let out = render(&scene, &small(kind, 2, 32, 9), &mut Silent).unwrap();
+            let image = out.film.mean();
+            let what = format!("{name} {}", kind.name());
+            assert_eq!(out.stats.rays.invalid_samples, 0, "{what}: invalid samples");
+            assert_eq!(image.invalid_values(), 0, "{what}: invalid pixels");
+            assert!(
+                out.stats.rays.capped_paths <= safety_cap_allowance(name),
+                "{what}: {} capped paths",
+                out.stats.rays.capped_paths
+            );
+        }
+    }
+}
+
+/// Paths the 1024-vertex safety cap may cut in one of these small renders. Roulette keeps a path
+/// with probability ≤ max albedo per vertex, from the third on: at ρ = 0.99 a path outlives the
+/// cap with probability 0.99^1021 ≈ 3.5e-5, so a 32² render of 2 passes (2048 camera paths, plus
+/// light and residual paths) expects about 0.1 cut paths; P(≥ 3) < 1e-3 (Poisson). The cut
+/// loses at most that fraction of the furnace's L (a relative bias below 1e-4, far below σ).
+/// Every other stiff scene has albedo ≤ 0.95, where 0.95^1021 < 1e-22: none may be cut.
+fn safety_cap_allowance(scene: &str) -> u64 {
+    if scene == "furnace-albedo-099" {
+        2
+    } else {
+        0
+    }
 }
