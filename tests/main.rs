@@ -18,3 +18,5 @@ mod corpus;
 mod faults;
 /// Instant radiosity: agreement, convergence, bounding and compensation.
 mod instant_radiosity;
+/// Hostile scenes (scenes/stiff): no NaN, Inf or negative value, and known answers.
+mod stability;
