@@ -739,6 +739,7 @@ mod tests {
                     &frame,
                     frame.to_local(wo),
                     side,
+                    None,
                 );
                 if let Some(c) = c {
                     assert!(c.is_finite() && c.min_element() >= 0.0, "{p}: {c}");
