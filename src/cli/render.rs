@@ -46,7 +46,7 @@ pub struct RenderArgs {
     #[arg(long)]
     pub integrator: Option<String>,
     /// Instant radiosity: the bound b on the geometric term, in 1/length² of the scene's units
-    /// ("inf" for none) [default: (10 / bounding-box diagonal)²].
+    /// ("inf" for none) [default: (5 / bounding-box diagonal)²].
     #[arg(long, value_name = "B")]
     pub bound: Option<f32>,
     /// Instant radiosity: light paths per pass.

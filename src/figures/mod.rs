@@ -205,7 +205,7 @@ pub fn render_path_traced(
     max_depth: Option<u32>,
 ) -> Result<(Image, Image)> {
     let settings = RenderSettings {
-        integrator: IntegratorKind::default(),
+        integrator: IntegratorKind::Path,
         sampler,
         seed,
         spp: Some(spp),

@@ -28,9 +28,12 @@
 //! - **Interleaving**: each pass takes S camera samples per pixel; sample i connects to VPL subset
 //!   i (light paths j ≡ i mod S), weighted by S. The total shadow rays per pixel and pass stay the
 //!   number of VPLs, while anti-aliasing gets S samples (Keller & Heidrich, "Interleaved Sampling").
-//! - **The automatic bound** b = (10 / D)², D the scene's bounding-box diagonal: residual rays are
-//!   at most D/10 long. G scales as 1/length², so b scales with the scene, and a scaled scene
-//!   renders the same image (tested).
+//! - **The automatic bound** b = (5 / D)², D the scene's bounding-box diagonal: residual rays are
+//!   at most D/5 long. G scales as 1/length², so b scales with the scene, and a scaled scene
+//!   renders the same image (tested). The factor was chosen by equal-time error on the Cornell
+//!   box at 256², 8 s (RMSE against a 6210-spp path-traced reference): (10/D)² 3.9e-3,
+//!   (5/D)² 3.4e-3, (3.3/D)² 3.6e-3, (2.5/D)² 6.4e-3, (20/D)² 5.1e-3 — smaller b moves more of
+//!   the estimate from VPL splotches to path-traced residual rays, until those dominate.
 //! - **Left out where the scene does not need it**: no residual rays when b = ∞, no caustic
 //!   splatting without specular materials, no shadow ray for a VPL whose contribution is exactly
 //!   zero (back-facing, behind the light, outside a spot cone).
@@ -38,7 +41,7 @@
 //! # Parameters
 //! | name        | meaning                                              | default          |
 //! |-------------|------------------------------------------------------|------------------|
-//! | `bound`     | b, in 1/length² of the scene's units                 | (10/D)²          |
+//! | `bound`     | b, in 1/length² of the scene's units                 | (5/D)²           |
 //! | `vpl_paths` | light paths per pass (N)                             | 32               |
 //! | `subsets`   | camera samples per pixel per pass = VPL subsets (S)  | 8                |
 
@@ -102,10 +105,10 @@ pub fn residual_range(cos_y: f32, b: f32) -> f32 {
     (cos_y.abs() / b).sqrt()
 }
 
-/// The automatic bound for a scene of bounding-box diagonal `diagonal`: b = (10 / D)².
+/// The automatic bound for a scene of bounding-box diagonal `diagonal`: b = (5 / D)².
 pub fn automatic_bound(diagonal: f32) -> f32 {
     let d = diagonal.max(f32::MIN_POSITIVE);
-    (10.0 / d) * (10.0 / d)
+    (5.0 / d) * (5.0 / d)
 }
 
 /// Instant radiosity (see the module documentation).
@@ -185,7 +188,7 @@ impl InstantRadiosity {
                 "b = {:.4e}{}",
                 self.bound,
                 if self.automatic {
-                    " (auto: (10/diagonal)^2)"
+                    " (auto: (5/diagonal)^2)"
                 } else {
                     ""
                 }
@@ -353,6 +356,12 @@ impl InstantRadiosity {
                 (bs.weight * residual_weight(g, self.bound), h, wo_h)
             } else {
                 // ---- specular gather: follow the chain to its first non-specular vertex ---------
+                // Where the splats carry the specular-incident light (y seen by the camera), a
+                // residual ray that meets a mirror or glass adds nothing: that light is no part of
+                // what bounding removed, and following it would count it twice.
+                if !gather {
+                    return total;
+                }
                 match self.specular_chain(scene, h, dir, &mut depth, stream, counts) {
                     Some((chain, emitted, z, wo_z)) => {
                         total += beta * bs.weight * emitted;
@@ -642,7 +651,7 @@ mod tests {
     fn automatic_bound_scales_as_inverse_length_squared() {
         let b = automatic_bound(1000.0);
         assert!((automatic_bound(1.0) / b - 1e6).abs() < 1.0);
-        assert_eq!(residual_range(1.0, b), 100.0);
+        assert_eq!(residual_range(1.0, b), 200.0);
     }
 
     fn cornell(bounding: Bounding, bound: Option<f32>) -> (Scene, InstantRadiosity) {
