@@ -163,8 +163,8 @@ pub fn geometry_estimate(mesh: &TriangleMesh) -> MemoryEstimate {
 /// change. `None` (nothing could be read) accepts.
 ///
 /// # Errors
-/// [`Error::Settings`]: "<what> needs <estimate> but only <budget> is available (<source>);
-/// <advice>".
+/// [`Error::Settings`]: "`what` needs `estimate` but only `budget` is available (`source`);
+/// `advice`".
 pub fn check(
     what: &str,
     estimate: &MemoryEstimate,

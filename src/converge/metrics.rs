@@ -16,7 +16,7 @@
 //! sums above become NaN rather than a finite number that hides it.
 //!
 //! Without a reference, [`estimate_from_film`] reports what the film's spread over passes
-//! predicts: E[(Ī − μ)²] = Var[Ī] for an unbiased estimator, with Var[Ī] from
+//! predicts: E\[(Ī − μ)²\] = Var\[Ī\] for an unbiased estimator, with Var\[Ī\] from
 //! [`Film::variance_of_mean`]. That estimate treats passes as independent; for quasi-Monte Carlo
 //! samplers they are not (that is their point), so it overstates their error: an upper bound in
 //! practice, never a measurement of the QMC gain. Signed and maximum errors need a reference and

@@ -5,7 +5,7 @@
 //! per pixel, the plain sum of the pass values and the sum of their squares, with the number of
 //! passes as the weight:
 //!
-//!   Ī = (1/K) Σ_k I_k,   Var[Ī] ≈ (Σ I_k² / K − Ī²) / (K − 1).
+//!   Ī = (1/K) Σ_k I_k,   Var\[Ī\] ≈ (Σ I_k² / K − Ī²) / (K − 1).
 //!
 //! Sums are f64 so that merging films of disjoint pass ranges (checkpoints, cluster splits) loses
 //! nothing measurable, and each pixel's sum is added in pass order by exactly one thread, so a

@@ -42,7 +42,7 @@ impl Ray {
 
     /// A ray leaving a point `p` that has no surface normal (a point or spot light) but may lie
     /// on a surface (a light placed exactly on a wall): the segment starts at
-    /// t_min = [`point_self_intersection_distance`]`(p) / |dir|`, so the surface through `p` is not
+    /// t_min = `point_self_intersection_distance(p) / |dir|`, so the surface through `p` is not
     /// hit at the rounding of t = 0, while any surface farther away is.
     pub fn leaving_point(p: Vec3, dir: Vec3) -> Self {
         Ray {
