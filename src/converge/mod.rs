@@ -5,7 +5,7 @@
 //! reference ([`metrics`]: RMSE, RMSE outside the directly seen emitters, relMSE, mean signed and
 //! maximum error), fits the log-log slope of every curve ([`fit`]), and writes a CSV, log-log
 //! plots (SVG with labels, PNG without text) and a Markdown summary ([`report`], [`plot`]).
-//! `radiant reference` renders the reference, resumably ([`reference`](self::reference)).
+//! `radiant reference` renders the reference, resumably (the `reference` module).
 //!
 //! Decisions:
 //! - one run per method with snapshots, not one render per checkpoint: the curve is the one a user
