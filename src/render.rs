@@ -37,7 +37,7 @@ pub use fireflies::{luminance, FIREFLY_STOPS};
 /// | field         | meaning                                                          | default            |
 /// |---------------|------------------------------------------------------------------|--------------------|
 /// | `integrator`  | estimator                                                        | `path`             |
-/// | `sampler`     | point set feeding every random decision                          | `random`           |
+/// | `sampler`     | point set feeding every random decision                          | `sobol`            |
 /// | `seed`        | scrambling seed                                                  | 0                  |
 /// | `spp`         | passes (= samples per pixel); `None` with no time limit: scene's | scene's, else 64   |
 /// | `time_limit`  | stop before this wall-clock budget is exceeded                   | none               |

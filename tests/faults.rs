@@ -195,8 +195,8 @@ fn a_resume_with_other_settings_is_refused_naming_the_difference() {
             "written with seed = 0, this render has seed = 9",
         ),
         (
-            &["--sampler", "sobol"],
-            "written with sampler = random, this render has sampler = sobol",
+            &["--sampler", "halton"],
+            "written with sampler = sobol, this render has sampler = halton",
         ),
         (
             &["--max-depth", "4"],

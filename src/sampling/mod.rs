@@ -63,13 +63,14 @@ pub const ONE_MINUS_EPSILON: f32 = 1.0 - 1.0 / 16_777_216.0;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
 pub enum SamplerKind {
     /// Independent pseudo-random numbers (PCG32).
-    #[default]
     Random,
     /// Jittered strata in the first dimensions, pseudo-random above.
     Jittered,
     /// Scrambled Halton sequence, enumerated per pixel.
     Halton,
-    /// Owen-scrambled Sobol' sequence, one scramble per pixel.
+    /// Owen-scrambled Sobol' sequence, one scramble per pixel: the default, since it gave instant
+    /// radiosity its lowest equal-time error (docs/instant-radiosity/equal-time).
+    #[default]
     Sobol,
     /// Korobov rank-1 lattice sequence, shifted per pixel.
     Lattice,
