@@ -138,26 +138,11 @@ fn ir_agrees_with_path_tracer_on_specular_and_glossy_boxes() {
                 .join(name),
         )
         .unwrap();
-        let path = measure(
-            &scene,
-            &settings(IntegratorKind::Path, SamplerKind::Random, 256, 8, 48),
-        );
-        let ir = measure(
+        crate::util::assert_ir_agrees_with_path(
+            name,
             &scene,
             &settings(IntegratorKind::Ir, SamplerKind::Random, 48, 9, 48),
-        );
-        assert_eq!(path.invalid + ir.invalid, 0);
-        let sigma = (path.std_error * path.std_error + ir.std_error * ir.std_error).map(f64::sqrt);
-        eprintln!(
-            "{name}: path {:?} ± {:?}, ir {:?} ± {:?}",
-            path.mean, path.std_error, ir.mean, ir.std_error
-        );
-        assert_within(
-            &format!("{name}: ir vs path"),
-            ir.mean,
-            path.mean,
-            sigma,
-            4.0,
+            &settings(IntegratorKind::Path, SamplerKind::Random, 256, 8, 48),
         );
     }
 }

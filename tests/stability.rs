@@ -52,27 +52,11 @@ fn render_valid(what: &str, scene: &Scene, settings: &RenderSettings) -> Measure
 /// agree within their combined standard error.
 fn ir_and_path_agree(name: &str, spp: u32) {
     let scene = stiff(name);
-    let ir = render_valid(
-        &format!("{name} ir"),
+    crate::util::assert_ir_agrees_with_path(
+        name,
         &scene,
         &small(IntegratorKind::Ir, spp, 32, 1),
-    );
-    let path = render_valid(
-        &format!("{name} path"),
-        &scene,
         &small(IntegratorKind::Path, spp, 32, 1),
-    );
-    let sigma = (ir.std_error * ir.std_error + path.std_error * path.std_error).map(f64::sqrt);
-    eprintln!(
-        "{name}: ir {:.5} ± {:.2}, path {:.5} ± {:.2}",
-        ir.mean, ir.std_error, path.mean, path.std_error
-    );
-    assert_within(
-        &format!("{name}: ir vs path"),
-        ir.mean,
-        path.mean,
-        sigma,
-        4.0,
     );
 }
 

@@ -176,3 +176,34 @@ pub fn mean_and_std_error(values: &[glam::DVec3]) -> (glam::DVec3, glam::DVec3) 
         / (n - 1.0);
     (mean, (var / n).map(f64::sqrt))
 }
+
+/// Renders `scene` with `ir` and with `path` settings: no invalid value in either, and image means
+/// that agree within 4 combined standard errors. Returns both measurements.
+pub fn assert_ir_agrees_with_path(
+    name: &str,
+    scene: &Scene,
+    ir: &RenderSettings,
+    path: &RenderSettings,
+) -> (Measured, Measured) {
+    let ir_m = measure(scene, ir);
+    let path_m = measure(scene, path);
+    assert_eq!(
+        ir_m.invalid + path_m.invalid,
+        0,
+        "{name}: NaN, Inf or negative values"
+    );
+    let sigma =
+        (ir_m.std_error * ir_m.std_error + path_m.std_error * path_m.std_error).map(f64::sqrt);
+    eprintln!(
+        "{name}: ir {:?} ± {:?}, path {:?} ± {:?}",
+        ir_m.mean, ir_m.std_error, path_m.mean, path_m.std_error
+    );
+    assert_within(
+        &format!("{name}: ir vs path"),
+        ir_m.mean,
+        path_m.mean,
+        sigma,
+        4.0,
+    );
+    (ir_m, path_m)
+}
