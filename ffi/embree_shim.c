@@ -26,49 +26,32 @@
  * header change then fails the build instead of corrupting memory). */
 #define RD_SAME_FIELD(ours, f, theirs, g) (offsetof(ours, f) == offsetof(struct theirs, g))
 _Static_assert(RTC_MAX_INSTANCE_LEVEL_COUNT == 1, "one instance level in rd_hit");
-_Static_assert(sizeof(rd_ray) == sizeof(struct RTCRay) && _Alignof(rd_ray) == _Alignof(struct RTCRay),
-               "rd_ray is RTCRay");
-_Static_assert(RD_SAME_FIELD(rd_ray, org_x, RTCRay, org_x) && RD_SAME_FIELD(rd_ray, org_y, RTCRay, org_y) &&
-                   RD_SAME_FIELD(rd_ray, org_z, RTCRay, org_z) && RD_SAME_FIELD(rd_ray, tnear, RTCRay, tnear) &&
-                   RD_SAME_FIELD(rd_ray, dir_x, RTCRay, dir_x) && RD_SAME_FIELD(rd_ray, dir_y, RTCRay, dir_y) &&
-                   RD_SAME_FIELD(rd_ray, dir_z, RTCRay, dir_z) && RD_SAME_FIELD(rd_ray, time, RTCRay, time) &&
-                   RD_SAME_FIELD(rd_ray, tfar, RTCRay, tfar) && RD_SAME_FIELD(rd_ray, mask, RTCRay, mask) &&
-                   RD_SAME_FIELD(rd_ray, id, RTCRay, id) && RD_SAME_FIELD(rd_ray, flags, RTCRay, flags),
-               "rd_ray fields at RTCRay offsets");
-_Static_assert(sizeof(rd_hit) >= sizeof(struct RTCHit) && _Alignof(rd_hit) == _Alignof(struct RTCHit),
-               "rd_hit holds an RTCHit");
-_Static_assert(RD_SAME_FIELD(rd_hit, ng_x, RTCHit, Ng_x) && RD_SAME_FIELD(rd_hit, ng_y, RTCHit, Ng_y) &&
-                   RD_SAME_FIELD(rd_hit, ng_z, RTCHit, Ng_z) && RD_SAME_FIELD(rd_hit, u, RTCHit, u) &&
-                   RD_SAME_FIELD(rd_hit, v, RTCHit, v) && RD_SAME_FIELD(rd_hit, prim_id, RTCHit, primID) &&
-                   RD_SAME_FIELD(rd_hit, geom_id, RTCHit, geomID) &&
-                   RD_SAME_FIELD(rd_hit, inst_id, RTCHit, instID),
-               "rd_hit fields at RTCHit offsets");
-_Static_assert(sizeof(rd_rayhit) >= sizeof(struct RTCRayHit) &&
-                   _Alignof(rd_rayhit) == _Alignof(struct RTCRayHit) &&
-                   RD_SAME_FIELD(rd_rayhit, ray, RTCRayHit, ray) && RD_SAME_FIELD(rd_rayhit, hit, RTCRayHit, hit),
-               "rd_rayhit holds an RTCRayHit");
-_Static_assert(sizeof(rd_ray8) == sizeof(struct RTCRay8) && _Alignof(rd_ray8) == _Alignof(struct RTCRay8),
-               "rd_ray8 is RTCRay8");
-_Static_assert(RD_SAME_FIELD(rd_ray8, org_x, RTCRay8, org_x) && RD_SAME_FIELD(rd_ray8, org_y, RTCRay8, org_y) &&
-                   RD_SAME_FIELD(rd_ray8, org_z, RTCRay8, org_z) && RD_SAME_FIELD(rd_ray8, tnear, RTCRay8, tnear) &&
-                   RD_SAME_FIELD(rd_ray8, dir_x, RTCRay8, dir_x) && RD_SAME_FIELD(rd_ray8, dir_y, RTCRay8, dir_y) &&
-                   RD_SAME_FIELD(rd_ray8, dir_z, RTCRay8, dir_z) && RD_SAME_FIELD(rd_ray8, time, RTCRay8, time) &&
-                   RD_SAME_FIELD(rd_ray8, tfar, RTCRay8, tfar) && RD_SAME_FIELD(rd_ray8, mask, RTCRay8, mask) &&
-                   RD_SAME_FIELD(rd_ray8, id, RTCRay8, id) && RD_SAME_FIELD(rd_ray8, flags, RTCRay8, flags),
-               "rd_ray8 fields at RTCRay8 offsets");
-_Static_assert(sizeof(rd_hit8) >= sizeof(struct RTCHit8) && _Alignof(rd_hit8) == _Alignof(struct RTCHit8),
-               "rd_hit8 holds an RTCHit8");
-_Static_assert(RD_SAME_FIELD(rd_hit8, ng_x, RTCHit8, Ng_x) && RD_SAME_FIELD(rd_hit8, ng_y, RTCHit8, Ng_y) &&
-                   RD_SAME_FIELD(rd_hit8, ng_z, RTCHit8, Ng_z) && RD_SAME_FIELD(rd_hit8, u, RTCHit8, u) &&
-                   RD_SAME_FIELD(rd_hit8, v, RTCHit8, v) && RD_SAME_FIELD(rd_hit8, prim_id, RTCHit8, primID) &&
-                   RD_SAME_FIELD(rd_hit8, geom_id, RTCHit8, geomID) &&
-                   RD_SAME_FIELD(rd_hit8, inst_id, RTCHit8, instID),
-               "rd_hit8 fields at RTCHit8 offsets");
-_Static_assert(sizeof(rd_rayhit8) >= sizeof(struct RTCRayHit8) &&
-                   _Alignof(rd_rayhit8) == _Alignof(struct RTCRayHit8) &&
-                   RD_SAME_FIELD(rd_rayhit8, ray, RTCRayHit8, ray) &&
-                   RD_SAME_FIELD(rd_rayhit8, hit, RTCRayHit8, hit),
-               "rd_rayhit8 holds an RTCRayHit8");
+/* The same layout checks serve the 1-wide and the 8-wide structs. */
+#define RD_RAY_FIELDS_MATCH(ours, theirs)                                                          \
+    (RD_SAME_FIELD(ours, org_x, theirs, org_x) && RD_SAME_FIELD(ours, org_y, theirs, org_y) &&     \
+     RD_SAME_FIELD(ours, org_z, theirs, org_z) && RD_SAME_FIELD(ours, tnear, theirs, tnear) &&     \
+     RD_SAME_FIELD(ours, dir_x, theirs, dir_x) && RD_SAME_FIELD(ours, dir_y, theirs, dir_y) &&     \
+     RD_SAME_FIELD(ours, dir_z, theirs, dir_z) && RD_SAME_FIELD(ours, time, theirs, time) &&       \
+     RD_SAME_FIELD(ours, tfar, theirs, tfar) && RD_SAME_FIELD(ours, mask, theirs, mask) &&         \
+     RD_SAME_FIELD(ours, id, theirs, id) && RD_SAME_FIELD(ours, flags, theirs, flags))
+#define RD_HIT_FIELDS_MATCH(ours, theirs)                                                          \
+    (RD_SAME_FIELD(ours, ng_x, theirs, Ng_x) && RD_SAME_FIELD(ours, ng_y, theirs, Ng_y) &&         \
+     RD_SAME_FIELD(ours, ng_z, theirs, Ng_z) && RD_SAME_FIELD(ours, u, theirs, u) &&               \
+     RD_SAME_FIELD(ours, v, theirs, v) && RD_SAME_FIELD(ours, prim_id, theirs, primID) &&          \
+     RD_SAME_FIELD(ours, geom_id, theirs, geomID) && RD_SAME_FIELD(ours, inst_id, theirs, instID))
+#define RD_CHECK_LAYOUTS(OR, OH, ORH, TR, TH, TRH)                                       \
+    _Static_assert(sizeof(OR) == sizeof(struct TR) && _Alignof(OR) == _Alignof(struct TR),    \
+                   #OR " is " #TR);                                                              \
+    _Static_assert(RD_RAY_FIELDS_MATCH(OR, TR), #OR " fields at " #TR " offsets");           \
+    _Static_assert(sizeof(OH) >= sizeof(struct TH) && _Alignof(OH) == _Alignof(struct TH),    \
+                   #OH " holds an " #TH);                                                        \
+    _Static_assert(RD_HIT_FIELDS_MATCH(OH, TH), #OH " fields at " #TH " offsets");           \
+    _Static_assert(sizeof(ORH) >= sizeof(struct TRH) &&                                      \
+                       _Alignof(ORH) == _Alignof(struct TRH) &&                              \
+                       RD_SAME_FIELD(ORH, ray, TRH, ray) && RD_SAME_FIELD(ORH, hit, TRH, hit), \
+                   #ORH " holds an " #TRH)
+RD_CHECK_LAYOUTS(rd_ray, rd_hit, rd_rayhit, RTCRay, RTCHit, RTCRayHit);
+RD_CHECK_LAYOUTS(rd_ray8, rd_hit8, rd_rayhit8, RTCRay8, RTCHit8, RTCRayHit8);
 #if defined(RTC_GEOMETRY_INSTANCE_ARRAY)
 _Static_assert(RD_SAME_FIELD(rd_hit, inst_prim_id, RTCHit, instPrimID) &&
                    RD_SAME_FIELD(rd_hit8, inst_prim_id, RTCHit8, instPrimID),
