@@ -36,6 +36,7 @@ fn main() -> radiant::Result<()> {
                     None,
                     &Default::default(),
                     &scene,
+                    (size, size),
                 )?;
                 match ir.prepare_pass(&scene, &sampler, &camera, 0) {
                     radiant::integrator::PassData::Vpl(v) => v.vpls.len(),

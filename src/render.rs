@@ -283,7 +283,13 @@ pub fn render(
         }
     };
     let resumed_passes = film.passes();
-    let integrator = Integrator::new(settings.integrator, settings.max_depth, &settings.ir, scene)?;
+    let integrator = Integrator::new(
+        settings.integrator,
+        settings.max_depth,
+        &settings.ir,
+        scene,
+        (width, height),
+    )?;
     let per_pass = integrator.samples_per_pass() as u64;
     // Stratifying kinds (jittered) need the sample count; 0 = unknown (time-limited renders).
     let sampler = Sampler::new(settings.sampler, settings.seed, (width, height))
@@ -292,14 +298,10 @@ pub fn render(
                 .map(|p| (p * per_pass).min(u32::MAX as u64) as u32)
                 .unwrap_or(0),
         );
-    // Splatting integrators hold one film-sized image per pass of a batch: bound that memory.
-    let splat_bytes = width as u64 * height as u64 * 12;
-    let max_batch = if scene.features().specular {
-        (256 << 20) / splat_bytes.max(1)
-    } else {
-        MAX_BATCH_PASSES
-    }
-    .clamp(1, MAX_BATCH_PASSES);
+    // Caustic splats are lists, not films: a pass holds what it splats, on average at most
+    // about one entry (16 bytes) per caustic path; keep a batch's splats under 256 MiB.
+    let splat_bytes = integrator.caustic_paths_per_pass() as u64 * 16;
+    let max_batch = ((256u64 << 20) / splat_bytes.max(1)).clamp(1, MAX_BATCH_PASSES);
     let plan = integrator.plan(scene);
     observer.started(&plan);
 
@@ -439,7 +441,8 @@ fn render_passes(
                 .zip(row_sums.iter_mut())
                 .zip(&histograms)
             {
-                let splat = data.splat().map(|s| &s[row.y as usize * width..][..width]);
+                let mut splats = data.splats(row.y).iter().peekable();
+                let row_start = row.y * width as u32;
                 for x in 0..row.width() {
                     // The pixel's pass value: the mean of its camera samples of this pass.
                     let mut value = Vec3::ZERO;
@@ -455,8 +458,8 @@ fn render_passes(
                             integrator.radiance(scene, data, sample, ray, &mut stream, &mut counts);
                     }
                     value /= per_pass as f32;
-                    if let Some(splat) = splat {
-                        value += splat[x as usize];
+                    while let Some((_, s)) = splats.next_if(|(p, _)| *p == row_start + x) {
+                        value += *s;
                     }
                     // A non-finite or negative sample is a bug somewhere below. It is counted,
                     // and kept, so that it shows in the image and fails the tests; never scrubbed.

@@ -118,7 +118,12 @@ fn no_vpl_is_left_on_the_point_light_it_came_from() {
     use radiant::integrator::{Bounding, InstantRadiosity};
     use radiant::vpl::VplKind;
     let scene = stiff("light-on-surface");
-    let ir = InstantRadiosity::new(Bounding::Compensated, None, Some(64), Some(1), &scene).unwrap();
+    let settings = IrSettings {
+        vpl_paths: Some(64),
+        samples_per_pass: Some(1),
+        ..Default::default()
+    };
+    let ir = InstantRadiosity::new(Bounding::Compensated, &settings, &scene, (32, 32)).unwrap();
     let sampler = radiant::sampling::Sampler::new(SamplerKind::Sobol, 1, (32, 32));
     let camera = radiant::camera::Camera::new(scene.camera(), 32, 32).unwrap();
     let lights: Vec<Vec3> = ir

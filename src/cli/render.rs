@@ -55,6 +55,18 @@ pub struct RenderArgs {
     /// Instant radiosity: camera samples per pixel per pass, each with its own interleaved VPL subset.
     #[arg(long, value_name = "S")]
     pub samples_per_pass: Option<u32>,
+    /// Instant radiosity: caustic light paths per pass, per pixel of the film [default: 1].
+    #[arg(long, value_name = "K")]
+    pub caustic_paths: Option<f32>,
+    /// Instant radiosity: how light through mirrors, glass and near-specular lobes reaching a
+    /// camera-seen point is estimated: mis (light tracing and camera gathering, power
+    /// heuristic; the default), light (light tracing only), gather (camera gathering only).
+    #[arg(long, value_name = "STRATEGY", value_parser = parse_caustics)]
+    pub caustics: Option<radiant::vpl::CausticStrategy>,
+    /// Instant radiosity: Phong exponent from which a glossy lobe is sampled like a mirror and
+    /// never connected to a VPL ("inf": only mirror and glass) [default: 100].
+    #[arg(long, value_name = "N")]
+    pub near_specular: Option<f32>,
     /// Point set: see `--help` of the sampling layer (random, …).
     #[arg(long)]
     pub sampler: Option<String>,
@@ -413,9 +425,17 @@ pub fn settings_from(args: &RenderArgs, scene: &Scene) -> Result<RenderSettings>
             bound: args.bound,
             vpl_paths: args.vpl_paths,
             samples_per_pass: args.samples_per_pass,
+            caustic_paths_per_pixel: args.caustic_paths,
+            caustics: args.caustics,
+            near_specular: args.near_specular,
         },
         resume: None,
     })
+}
+
+fn parse_caustics(s: &str) -> Result<radiant::vpl::CausticStrategy, String> {
+    radiant::vpl::CausticStrategy::from_name(s)
+        .ok_or_else(|| format!("\"{s}\": expected mis, light or gather"))
 }
 
 pub fn parse_resolution(s: &str) -> Result<(u32, u32), String> {

@@ -45,18 +45,21 @@
 //! | `vpl_paths` | light paths per pass (N)                             | 32               |
 //! | `subsets`   | camera samples per pixel per pass = VPL subsets (S)  | 8                |
 
-use super::RayCounts;
+use super::{contributes, IrSettings, RayCounts};
 use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::geometry::{offset_ray_origin, Frame, Ray};
-use crate::material::TransportMode;
+use crate::material::lobes::DEFAULT_NEAR_SPECULAR_EXPONENT;
+use crate::material::{LobeSplit, TransportMode};
 use crate::sampling::{dimensions as dim, SampleStream, Sampler};
 use crate::scene::{Scene, SurfaceHit};
-use crate::vpl::{generate_pass, Vpl, VplKind, VplPass};
+use crate::vpl::{generate_vpls, trace_caustics, CausticMis, CausticStrategy, Vpl, VplKind, VplPass};
 use glam::Vec3;
 
 /// Vertices after which a camera path is cut even if roulette has not ended it (counted).
 pub const SAFETY_DEPTH: u32 = 1024;
+/// Default caustic light paths per pass, per pixel of the film (M = this × width × height).
+pub const DEFAULT_CAUSTIC_PATHS_PER_PIXEL: f32 = 1.0;
 /// Default light paths per pass.
 pub const DEFAULT_VPL_PATHS: u32 = 32;
 /// Default camera samples per pixel per pass (= VPL subsets).
@@ -119,23 +122,73 @@ pub struct InstantRadiosity {
     automatic: bool,
     paths: u32,
     subsets: u32,
-    splat: bool,
+    split: LobeSplit,
+    /// Some material of the scene has a chain lobe: gathering and caustics are needed.
+    chains: bool,
+    /// Caustic light paths per pixel of the film (M = this × width × height).
+    caustic_density: f32,
+    /// The caustic strategies and their weights (M is 0 when no caustic paths are traced).
+    caustics: CausticMis,
+}
+
+/// How the current camera-path vertex was reached: what its contributions are weighted by.
+#[derive(Clone, Copy, Debug)]
+enum Link {
+    /// The camera ray: the vertex is seen directly.
+    Camera,
+    /// Through a chain lobe, or from the camera's own chain: everything counts once.
+    Through,
+    /// By a connectable-lobe direction from `from` (the residual / gathering ray).
+    Connectable {
+        /// The vertex the direction left.
+        from: Vec3,
+        /// |cos θ| of the direction at `from` (shading normal).
+        cos_from: f32,
+        /// `Some(p_cam · p_c)` when `from` is seen directly by the camera and MIS is on: the
+        /// camera-side density of the direction, for the caustic weight.
+        seen: Option<f32>,
+        /// `from` is seen directly by the camera.
+        camera_seen: bool,
+    },
+    /// Through chain lobes from a camera-seen vertex, caustic MIS pending: the weight is fixed
+    /// at the first vertex whose light is taken (the chain origin z of [`crate::vpl::CausticMis`]).
+    Pending {
+        /// S p_C of the chain's first direction.
+        camera_density: f64,
+        /// The previous vertex (s_k if this one is z) and its geometric normal.
+        previous: Vec3,
+        previous_ng: Vec3,
+    },
+}
+
+/// What the contributions of one vertex are multiplied by.
+#[derive(Clone, Copy, Debug)]
+struct Weights {
+    /// Emitted radiance.
+    emit: f32,
+    /// The VPL sum and what follows a connectable lobe.
+    connect: f32,
+    /// What follows a chain lobe (`None`: pending, fixed one vertex later).
+    chain: Option<f32>,
 }
 
 impl InstantRadiosity {
-    /// The estimator for `scene`; `bound` None = automatic, ignored for [`Bounding::Unbounded`].
+    /// The estimator for `scene` rendered at `resolution`; `ir.bound` None = automatic, ignored
+    /// for [`Bounding::Unbounded`].
     ///
     /// # Errors
-    /// A bound that is not positive, zero light paths or subsets, more subsets than paths.
+    /// A bound that is not positive, zero light paths or subsets, more subsets than paths, a
+    /// negative caustic density or near-specular exponent.
     pub fn new(
         bounding: Bounding,
-        bound: Option<f32>,
-        paths: Option<u32>,
-        subsets: Option<u32>,
+        ir: &IrSettings,
         scene: &Scene,
+        resolution: (u32, u32),
     ) -> Result<Self> {
-        let paths = paths.unwrap_or(DEFAULT_VPL_PATHS);
-        let subsets = subsets.unwrap_or(DEFAULT_SUBSETS.min(paths.max(1)));
+        let paths = ir.vpl_paths.unwrap_or(DEFAULT_VPL_PATHS);
+        let subsets = ir
+            .samples_per_pass
+            .unwrap_or(DEFAULT_SUBSETS.min(paths.max(1)));
         if paths == 0 {
             return Err(Error::Settings("--vpl-paths must be at least 1".into()));
         }
@@ -144,25 +197,59 @@ impl InstantRadiosity {
                 "--samples-per-pass {subsets}: expected 1 to --vpl-paths ({paths}), one VPL subset per camera sample"
             )));
         }
-        if let Some(b) = bound {
+        if let Some(b) = ir.bound {
             if !(b > 0.0) || b.is_nan() {
                 return Err(Error::Settings(format!(
                     "--bound {b}: expected a positive number (or inf)"
                 )));
             }
         }
-        let (bound, automatic) = match (bounding, bound) {
+        let caustic_density = ir.caustic_paths_per_pixel.unwrap_or(DEFAULT_CAUSTIC_PATHS_PER_PIXEL);
+        if !(caustic_density >= 0.0 && caustic_density.is_finite()) {
+            return Err(Error::Settings(format!(
+                "--caustic-paths {caustic_density}: expected a finite number ≥ 0 of light paths per pixel"
+            )));
+        }
+        let near_specular = ir.near_specular.unwrap_or(DEFAULT_NEAR_SPECULAR_EXPONENT);
+        if !(near_specular >= 0.0) {
+            return Err(Error::Settings(format!(
+                "--near-specular {near_specular}: expected a Phong exponent ≥ 0 (or inf)"
+            )));
+        }
+        let (bound, automatic) = match (bounding, ir.bound) {
             (Bounding::Unbounded, _) => (f32::INFINITY, false),
             (_, Some(b)) => (b, false),
             (_, None) => (automatic_bound(scene.bounds_diagonal()), true),
         };
+        let split = LobeSplit { near_specular };
+        let chains = scene
+            .materials()
+            .iter()
+            .any(|m| split.has_chain(&m.bsdf));
+        let mut strategy = ir.caustics.unwrap_or(CausticStrategy::Mis);
+        let (w, h) = resolution;
+        let mut light_paths = (caustic_density as f64 * w as f64 * h as f64).ceil() as u64;
+        if !chains || strategy == CausticStrategy::Gathering {
+            light_paths = 0;
+        }
+        if light_paths == 0 && chains {
+            strategy = CausticStrategy::Gathering;
+        }
         Ok(InstantRadiosity {
             bounding,
             bound,
             automatic,
             paths,
             subsets,
-            splat: scene.features().specular,
+            split,
+            chains,
+            caustic_density,
+            caustics: CausticMis {
+                strategy,
+                camera_samples: subsets,
+                light_paths: light_paths.min(u32::MAX as u64) as u32,
+                inverse_scene_area: 1.0 / scene_area(scene).max(f32::MIN_POSITIVE),
+            },
         })
     }
 
@@ -174,6 +261,11 @@ impl InstantRadiosity {
     /// The bound b in use (∞ when unbounded).
     pub fn bound(&self) -> f32 {
         self.bound
+    }
+
+    /// Caustic light paths per pass (M; 0 when none are traced).
+    pub fn caustic_paths(&self) -> u32 {
+        self.caustics.light_paths
     }
 
     /// True when residual rays are traced.
@@ -196,6 +288,27 @@ impl InstantRadiosity {
         } else {
             "b = inf".to_string()
         };
+        let chains = if !self.chains {
+            "no mirror, glass or near-specular lobes".to_string()
+        } else {
+            let lobes = format!(
+                "chain lobes (mirror, glass, Phong exponent >= {}) sampled",
+                self.split.near_specular
+            );
+            match self.caustics.strategy {
+                CausticStrategy::Gathering => format!("{lobes}, caustics by camera gathering only"),
+                s => format!(
+                    "{lobes}, caustic light tracing {} paths/pass ({} per pixel){}",
+                    self.caustics.light_paths,
+                    self.caustic_density,
+                    if s == CausticStrategy::Mis {
+                        ", MIS with camera gathering"
+                    } else {
+                        " only"
+                    }
+                ),
+            }
+        };
         format!(
             "instant radiosity: {} light paths/pass from {} lights, {} samples/pixel/pass in interleaved VPL subsets, {}, {}, {}",
             self.paths,
@@ -207,7 +320,7 @@ impl InstantRadiosity {
                 (Bounding::Clamped, _) => "bounded only (biased)",
                 _ => "unbounded",
             },
-            if self.splat { "caustic splatting (specular materials)" } else { "no specular materials" }
+            chains
         )
     }
 
@@ -219,18 +332,29 @@ impl InstantRadiosity {
         camera: &Camera,
         pass: u64,
     ) -> VplPass {
-        generate_pass(
-            scene,
-            sampler,
-            camera,
-            pass,
-            self.paths,
-            self.subsets,
-            self.splat,
-        )
+        let mut data = generate_vpls(scene, &self.split, sampler, pass, self.paths, self.subsets);
+        data.camera = Some(*camera);
+        if self.caustics.light_paths > 0 {
+            let (splats, rays) =
+                trace_caustics(scene, &self.split, sampler, camera, &self.caustics, pass);
+            data.caustics = Some(splats);
+            data.rays.add(&rays);
+        }
+        data
     }
 
-    /// Radiance along camera ray `ray` for camera sample `subset` of the pass.
+    /// Radiance along camera ray `ray` for camera sample `subset` of the pass, by the same
+    /// estimator at every vertex of the camera path (iteratively):
+    ///
+    ///   L(v→u) ≈ w_e L_e(v→u) + w_c Σ_j VPL_j(v→u)                       (connectable lobes)
+    ///          + [one lobe sampled at v] f|cos|/p · (w_c or w_n) · L(next→v)
+    ///
+    /// where the weights of v come from how v was reached ([`Link`]): 1 along the camera's own
+    /// chain and after a chain lobe; after a connectable-lobe direction from u, the residual
+    /// fraction max{G−b,0}/G for what the VPL sum at u already holds (v's emission and
+    /// connectable lobes) and, for v's chain lobes, 1 (gathering) — or, where u is seen by the
+    /// camera, the caustic MIS weight against light tracing. Russian roulette on each step's
+    /// weight ends the path.
     pub fn radiance(
         &self,
         scene: &Scene,
@@ -240,206 +364,210 @@ impl InstantRadiosity {
         stream: &mut SampleStream,
         counts: &mut RayCounts,
     ) -> Vec3 {
-        let mut radiance = Vec3::ZERO;
-        let mut beta = Vec3::ONE;
-        for depth in 0..SAFETY_DEPTH {
-            // ---- trace; emitted radiance (one-sided) at every vertex of the specular chain --------
-            counts.closest += 1;
-            let Some(hit) = scene.intersect(&ray) else {
-                return radiance;
-            };
-            let material = scene.material(hit.material);
-            let wo = -ray.dir.normalize();
-            if material.is_emissive() && wo.dot(hit.ng) > 0.0 {
-                radiance += beta * material.emission;
-            }
-            // ---- first non-specular vertex: VPL sum + residual, and done -----------------------
-            if material.bsdf.has_non_delta() {
-                return radiance
-                    + beta * self.reflected(scene, pass, subset, hit, wo, depth, stream, counts);
-            }
-            // ---- specular chain: mirrors and glass --------------------------------------------
-            let (u_lobe, u_dir, u_roulette) = vertex_samples(stream, depth);
-            let frame = Frame::from_normal(hit.ns);
-            let Some(bs) =
-                material
-                    .bsdf
-                    .sample(frame.to_local(wo), u_lobe, u_dir, TransportMode::Radiance)
-            else {
-                return radiance;
-            };
-            beta *= bs.weight;
-            if depth >= 2 {
-                let q = beta.max_element().min(1.0);
-                if !(q > 0.0) || u_roulette >= q {
-                    return radiance;
-                }
-                beta /= q;
-            }
-            ray = Ray::spawn(hit.p, hit.ng, frame.to_world(bs.wi));
-        }
-        counts.capped_paths += 1;
-        radiance
-    }
-
-    /// Reflected radiance at non-specular `y` toward `wo`, by the same estimator at every level
-    /// (iteratively):
-    ///
-    ///   L_r(y) ≈ VPL sum at y
-    ///          + [residual]  f|cos|/p · max{G−b,0}/G · L(h→y)          if ω's first hit h is non-specular
-    ///          + [specular]  f|cos|/p · Π(chain) · L(z→chain)           if ω's first hit is specular,
-    ///
-    /// with one BSDF-sampled direction ω serving both. The specular term is the light arriving at
-    /// y *through* mirrors and glass, which no VPL sum contains; at a vertex the camera sees
-    /// directly, the caustic splats of the light paths already carry it, so it is gathered only at
-    /// vertices seen through a camera-side specular chain, at residual hits and at chain ends.
-    /// L at h or z is L_e + the same estimate there. Russian roulette on each level's weight ends
-    /// the recursion.
-    #[allow(clippy::too_many_arguments)]
-    fn reflected(
-        &self,
-        scene: &Scene,
-        pass: &VplPass,
-        subset: usize,
-        mut y: SurfaceHit,
-        mut wo: Vec3,
-        mut depth: u32,
-        stream: &mut SampleStream,
-        counts: &mut RayCounts,
-    ) -> Vec3 {
         let mut total = Vec3::ZERO;
         let mut beta = Vec3::ONE;
-        // The splats cover the specular-incident light at vertices the camera sees directly.
-        let mut seen_by_camera = depth == 0;
-        while depth < SAFETY_DEPTH {
-            total += beta * self.vpl_sum(scene, pass, subset, &y, wo, counts);
-            let gather = self.splat && !seen_by_camera;
-            if !self.compensates() && !gather {
+        let mut link = Link::Camera;
+        // The weight of the step that reached the current vertex, and its roulette number.
+        let mut step = (Vec3::ONE, 0.0f32);
+        for depth in 0..SAFETY_DEPTH {
+            counts.closest += 1;
+            let Some(v) = scene.intersect(&ray) else {
+                return total;
+            };
+            let material = scene.material(v.material);
+            let bsdf = &material.bsdf;
+            let wo = -ray.dir.normalize();
+            let emits = material.is_emissive() && wo.dot(v.ng) > 0.0;
+            let connectable = self.split.has_connectable(bsdf);
+            let chain = self.split.has_chain(bsdf);
+            let w = self.weights(scene, &link, &v, wo);
+            // ---- roulette on the step that led here, knowing what it can still add ------------
+            if !matches!(link, Link::Camera) {
+                let reach = [
+                    if emits { w.emit } else { 0.0 },
+                    if connectable { w.connect } else { 0.0 },
+                    if chain { w.chain.unwrap_or(1.0) } else { 0.0 },
+                ]
+                .into_iter()
+                .fold(0.0f32, f32::max);
+                let q = (step.0.max_element() * reach).min(1.0);
+                if !(q > 0.0) || step.1 >= q {
+                    return total;
+                }
+                beta *= step.0 / q;
+            }
+            // ---- emission and the VPL sum: light that VPLs and emitters bring ------------------
+            if emits && w.emit > 0.0 {
+                total += beta * w.emit * material.emission;
+            }
+            if connectable && w.connect > 0.0 {
+                total += beta * w.connect * self.vpl_sum(scene, pass, subset, &v, wo, counts);
+            }
+            // ---- one lobe: a chain lobe continues, a connectable one is the residual ray -------
+            if !(self.compensates() || self.chains) {
                 return total;
             }
-            // ---- one direction ω ~ f_r|cos|/p for the residual and the specular gather ---------
             let (u_lobe, u_dir, u_roulette) = vertex_samples(stream, depth);
-            depth += 1;
-            let bsdf = &scene.material(y.material).bsdf;
-            let frame = Frame::from_normal(y.ns);
-            let Some(bs) = bsdf.sample(frame.to_local(wo), u_lobe, u_dir, TransportMode::Radiance)
+            let frame = Frame::from_normal(v.ns);
+            let wo_local = frame.to_local(wo);
+            let Some(ls) = self.split.sample(bsdf, wo_local, u_lobe, u_dir, TransportMode::Radiance)
             else {
                 return total;
             };
-            let dir = frame.to_world(bs.wi);
-            if bs.delta || dir.dot(y.ng) * wo.dot(y.ng) <= 0.0 {
+            let dir = frame.to_world(ls.wi);
+            // Reflection stays on the side it is seen from (glass may cross).
+            if !bsdf.has_delta() && dir.dot(v.ng) * wo.dot(v.ng) <= 0.0 {
                 return total;
             }
-            let cos_y = bs.wi.z.abs();
-            let range = if self.compensates() {
-                residual_range(cos_y, self.bound)
-            } else {
-                0.0
-            };
-            // Without the gather, only the residual's short range matters.
-            let t_max = if gather { f32::INFINITY } else { range };
-            counts.closest += 1;
-            counts.residual += 1;
-            let Some(h) = scene.intersect(&Ray::spawn_bounded(y.p, y.ng, dir, t_max)) else {
-                return total;
-            };
-            let h_material = scene.material(h.material);
-
-            let (weight, next, next_wo) = if h_material.bsdf.has_non_delta() {
-                // ---- residual: what bounding removed, max{G−b,0}/G ------------------------------
-                let wo_h = -dir;
-                let d2 = (h.p - y.p).length_squared();
-                if !self.compensates() || d2 >= range * range {
-                    return total;
-                }
-                let g = geometric_term(cos_y, wo_h.dot(h.ns), d2);
-                (bs.weight * residual_weight(g, self.bound), h, wo_h)
-            } else {
-                // ---- specular gather: follow the chain to its first non-specular vertex ---------
-                // Where the splats carry the specular-incident light (y seen by the camera), a
-                // residual ray that meets a mirror or glass adds nothing: that light is no part of
-                // what bounding removed, and following it would count it twice.
-                if !gather {
-                    return total;
-                }
-                match self.specular_chain(scene, h, dir, &mut depth, stream, counts) {
-                    Some((chain, emitted, z, wo_z)) => {
-                        total += beta * bs.weight * emitted;
-                        match z {
-                            Some(z) => (bs.weight * chain, z, wo_z),
-                            None => return total,
-                        }
+            let camera_seen = matches!(link, Link::Camera);
+            let (weight, next, t_max) = if ls.chain {
+                match w.chain {
+                    Some(c) => (ls.weight * c, Link::Through, f32::INFINITY),
+                    None => {
+                        let camera_density = match link {
+                            Link::Pending { camera_density, .. } => camera_density,
+                            _ => self.first_chain_density(&link, &v, wo),
+                        };
+                        (
+                            ls.weight,
+                            Link::Pending {
+                                camera_density,
+                                previous: v.p,
+                                previous_ng: v.ng,
+                            },
+                            f32::INFINITY,
+                        )
                     }
-                    None => return total,
                 }
+            } else {
+                counts.residual += 1;
+                let cos_from = ls.wi.z.abs();
+                let gathers = self.chains
+                    && !(camera_seen && self.caustics.strategy == CausticStrategy::LightTracing);
+                let range = if self.compensates() {
+                    residual_range(cos_from, self.bound)
+                } else {
+                    0.0
+                };
+                let seen = (camera_seen && self.caustics.strategy == CausticStrategy::Mis)
+                    .then(|| self.camera_seen_density(pass, bsdf, &v, wo, wo_local, ls.wi));
+                (
+                    ls.weight * w.connect,
+                    Link::Connectable {
+                        from: v.p,
+                        cos_from,
+                        seen,
+                        camera_seen,
+                    },
+                    if gathers { f32::INFINITY } else { range },
+                )
             };
-            let q = weight.max_element().min(1.0);
-            if !(q > 0.0) || u_roulette >= q {
+            if !(weight.max_element() > 0.0) {
                 return total;
             }
-            beta *= weight / q;
-            // ---- L(next → ·) = L_e + the same estimate at the next vertex ------------------------
-            let next_material = scene.material(next.material);
-            if next_material.is_emissive() && next_wo.dot(next.ng) > 0.0 {
-                total += beta * next_material.emission;
-            }
-            y = next;
-            wo = next_wo;
-            seen_by_camera = false;
+            step = (weight, u_roulette);
+            link = next;
+            ray = Ray::spawn_bounded(v.p, v.ng, dir, t_max);
         }
         counts.capped_paths += 1;
         total
     }
 
-    /// Follows a specular chain that starts at `h` (reached along `dir`): returns the chain's
-    /// throughput to its first non-specular vertex z, the emission collected on the way
-    /// (weighted by the throughput up to each emitter), and z with its outgoing direction (None
-    /// when the chain escapes or is absorbed). `None` when the chain is ended by roulette.
-    #[allow(clippy::type_complexity)]
-    fn specular_chain(
+    /// p_cam(y) · p_c(y: c → ω) for a camera-seen vertex y and its connectable-lobe direction.
+    fn camera_seen_density(
         &self,
-        scene: &Scene,
-        mut h: SurfaceHit,
-        mut dir: Vec3,
-        depth: &mut u32,
-        stream: &mut SampleStream,
-        counts: &mut RayCounts,
-    ) -> Option<(Vec3, Vec3, Option<SurfaceHit>, Vec3)> {
-        let mut chain = Vec3::ONE;
-        let mut emitted = Vec3::ZERO;
-        while *depth < SAFETY_DEPTH {
-            let material = scene.material(h.material);
-            let wo = -dir;
-            if material.bsdf.has_non_delta() {
-                return Some((chain, emitted, Some(h), wo));
-            }
-            if material.is_emissive() && wo.dot(h.ng) > 0.0 {
-                emitted += chain * material.emission;
-            }
-            let (u_lobe, u_dir, u_roulette) = vertex_samples(stream, *depth);
-            *depth += 1;
-            let frame = Frame::from_normal(h.ns);
-            let bs =
-                material
-                    .bsdf
-                    .sample(frame.to_local(wo), u_lobe, u_dir, TransportMode::Radiance)?;
-            let q = (chain * bs.weight).max_element().min(1.0);
-            if !(q > 0.0) || u_roulette >= q {
-                return Some((chain, emitted, None, wo));
-            }
-            chain *= bs.weight / q;
-            dir = frame.to_world(bs.wi);
-            counts.closest += 1;
-            match scene.intersect(&Ray::spawn(h.p, h.ng, dir)) {
-                Some(next) => h = next,
-                None => return Some((chain, emitted, None, wo)),
-            }
-        }
-        counts.capped_paths += 1;
-        None
+        pass: &VplPass,
+        bsdf: &crate::material::Bsdf,
+        y: &SurfaceHit,
+        wo: Vec3,
+        wo_local: Vec3,
+        wi_local: Vec3,
+    ) -> f32 {
+        let Some((_, importance)) = pass.camera.as_ref().and_then(|c| c.project(y.p)) else {
+            return 0.0;
+        };
+        importance * wo.dot(y.ng).abs() * self.split.pdf_connectable(bsdf, wo_local, wi_local)
     }
 
-    /// Σ_j L_j f_r V min{G, b} over VPL subset `subset`, at `y` toward `wo`.
+    /// S p_C of the direction from the camera-seen vertex to s₁ = `s1` (reached by `link`).
+    fn first_chain_density(&self, link: &Link, s1: &SurfaceHit, wo_s1: Vec3) -> f64 {
+        match *link {
+            Link::Connectable {
+                from,
+                seen: Some(density),
+                ..
+            } => self.caustics.camera_density(
+                1.0,
+                density,
+                wo_s1.dot(s1.ng),
+                (s1.p - from).length_squared(),
+            ),
+            _ => 0.0,
+        }
+    }
+
+    /// The weights of vertex `v`'s contributions, from how it was reached.
+    fn weights(&self, scene: &Scene, link: &Link, v: &SurfaceHit, wo: Vec3) -> Weights {
+        match *link {
+            Link::Camera | Link::Through => Weights {
+                emit: 1.0,
+                connect: 1.0,
+                chain: Some(1.0),
+            },
+            Link::Connectable {
+                from,
+                cos_from,
+                seen,
+                camera_seen,
+            } => {
+                // What bounding removed: max{G−b,0}/G, within the range where G can exceed b.
+                let d2 = (v.p - from).length_squared();
+                let range = residual_range(cos_from, self.bound);
+                let residual = if self.compensates() && d2 < range * range {
+                    residual_weight(geometric_term(cos_from, wo.dot(v.ns), d2), self.bound)
+                } else {
+                    0.0
+                };
+                let chain = match (camera_seen, self.caustics.strategy, seen) {
+                    (false, _, _) | (true, CausticStrategy::Gathering, _) => Some(1.0),
+                    (true, CausticStrategy::LightTracing, _) => Some(0.0),
+                    (true, CausticStrategy::Mis, Some(_)) => None,
+                    (true, CausticStrategy::Mis, None) => Some(0.0),
+                };
+                Weights {
+                    emit: residual,
+                    connect: residual,
+                    chain,
+                }
+            }
+            Link::Pending {
+                camera_density,
+                previous,
+                previous_ng,
+            } => {
+                // v is the chain origin z of whatever light it contributes.
+                let mis = &self.caustics;
+                let emitter = scene.lights().light_of_triangle(v.triangle).and_then(|l| {
+                    match scene.lights().lights()[l] {
+                        crate::light::Light::Area(a) => Some(scene.lights().pmf(l) / a.area),
+                        _ => None,
+                    }
+                });
+                let weight = |density: Option<f32>| {
+                    let light = mis.light_density(v.p, v.ng, density, previous, previous_ng);
+                    mis.camera_weight(camera_density, light)
+                };
+                Weights {
+                    emit: emitter.map_or(0.0, |d| weight(Some(d))),
+                    connect: weight(Some(mis.inverse_scene_area)),
+                    chain: None,
+                }
+            }
+        }
+    }
+
+    /// Σ_j L_j f_c V min{G, b} over VPL subset `subset`, at `y` toward `wo` (connectable lobes
+    /// at both ends).
     fn vpl_sum(
         &self,
         scene: &Scene,
@@ -574,24 +702,24 @@ impl InstantRadiosity {
                     return None;
                 }
                 let f = &vpl.frame;
-                let fv = scene.material(material).bsdf.eval(
+                let fv = self.split.eval_connectable(
+                    &scene.material(material).bsdf,
                     f.to_local(-w),
                     f.to_local(wi),
-                    TransportMode::Radiance,
                 );
                 (vpl.flux * fv, (-w).dot(f.n), true)
             }
         };
-        if !(radiated.max_element() > 0.0) {
+        if !contributes(radiated) {
             return None;
         }
         // A diffuse receiver: ρ/π on the side it is seen from, without a frame change.
         let f_y = match receiver_diffuse {
             Some(f) if cos_y * wo_local.z > 0.0 => f,
             Some(_) => return None,
-            None => bsdf.eval(wo_local, frame.to_local(w), TransportMode::Radiance),
+            None => self.split.eval_connectable(bsdf, wo_local, frame.to_local(w)),
         };
-        if !(f_y.max_element() > 0.0) {
+        if !contributes(f_y) {
             return None;
         }
         let g = geometric_term(cos_x, cos_y, d2);
@@ -600,9 +728,25 @@ impl InstantRadiosity {
         } else {
             g
         };
+        // Non-finite values are kept (and counted by the render loop), never dropped.
         let value = radiated * f_y * g;
-        (value.max_element() > 0.0 && value.is_finite()).then_some(value)
+        contributes(value).then_some(value)
     }
+}
+
+/// Total surface area of the scene's triangles: p(z) = 1/area of a surface chain origin.
+fn scene_area(scene: &Scene) -> f32 {
+    let mesh = scene.mesh();
+    let area: f64 = mesh
+        .triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| mesh.positions[i as usize].as_dvec3());
+            0.5 * (b - a).cross(c - a).length()
+        })
+        .filter(|a| a.is_finite())
+        .sum();
+    area as f32
 }
 
 /// The lobe choice, direction and roulette numbers of camera-path vertex `depth` (its whole
@@ -656,7 +800,11 @@ mod tests {
 
     fn cornell(bounding: Bounding, bound: Option<f32>) -> (Scene, InstantRadiosity) {
         let scene = Scene::embedded("cornell-box").unwrap();
-        let ir = InstantRadiosity::new(bounding, bound, None, None, &scene).unwrap();
+        let settings = IrSettings {
+            bound,
+            ..Default::default()
+        };
+        let ir = InstantRadiosity::new(bounding, &settings, &scene, (8, 8)).unwrap();
         (scene, ir)
     }
 

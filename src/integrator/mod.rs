@@ -89,6 +89,13 @@ impl RayCounts {
     }
 }
 
+/// True when a contribution is worth its shadow ray: some channel positive, or not finite (a
+/// non-finite value is a bug below; it is kept so that the render loop counts it, never dropped).
+#[inline]
+pub(crate) fn contributes(v: Vec3) -> bool {
+    !v.is_finite() || v.max_element() > 0.0
+}
+
 /// What an integrator prepares once per pass and shares among all pixels of that pass (for
 /// instant radiosity: the pass's VPL set). A pass is defined by its index alone, so this depends
 /// only on (scene, sampler, pass index).
@@ -102,12 +109,14 @@ pub enum PassData {
 }
 
 impl PassData {
-    /// Per-pixel radiance this pass adds on top of the per-pixel estimates (light-tracing
-    /// splats), row-major; `None` when the integrator splats nothing.
-    pub fn splat(&self) -> Option<&[Vec3]> {
+    /// Radiance this pass adds to the pixels of row `y` on top of their own estimates
+    /// (light-tracing splats), as (row-major pixel index, value) in pixel order.
+    pub fn splats(&self, y: u32) -> &[(u32, Vec3)] {
         match self {
-            PassData::None => None,
-            PassData::Vpl(v) => v.splat.as_deref(),
+            PassData::Vpl(VplPass {
+                caustics: Some(c), ..
+            }) => c.row(y),
+            _ => &[],
         }
     }
 
@@ -129,6 +138,12 @@ pub struct IrSettings {
     pub vpl_paths: Option<u32>,
     /// Camera samples per pixel per pass (= interleaved VPL subsets).
     pub samples_per_pass: Option<u32>,
+    /// Caustic light paths per pass, per pixel of the film.
+    pub caustic_paths_per_pixel: Option<f32>,
+    /// How caustics are estimated (None: MIS of light tracing and camera gathering).
+    pub caustics: Option<crate::vpl::CausticStrategy>,
+    /// Phong exponent from which a lobe is a chain lobe (sampled, never connected).
+    pub near_specular: Option<f32>,
 }
 
 /// A configured integrator.
@@ -150,6 +165,7 @@ impl Integrator {
         max_depth: Option<u32>,
         ir: &IrSettings,
         scene: &Scene,
+        resolution: (u32, u32),
     ) -> Result<Self> {
         let bounding = match kind {
             IntegratorKind::Path => return Ok(Integrator::Path(PathTracer::new(max_depth))),
@@ -159,7 +175,7 @@ impl Integrator {
         };
         Ok(Integrator::Ir(
             kind,
-            InstantRadiosity::new(bounding, ir.bound, ir.vpl_paths, ir.samples_per_pass, scene)?,
+            InstantRadiosity::new(bounding, ir, scene, resolution)?,
         ))
     }
 
@@ -176,6 +192,14 @@ impl Integrator {
         match self {
             Integrator::Path(_) => 1,
             Integrator::Ir(_, ir) => ir.samples_per_pass(),
+        }
+    }
+
+    /// Caustic light paths traced per pass (0 for the path tracer and scenes without chain lobes).
+    pub fn caustic_paths_per_pass(&self) -> u32 {
+        match self {
+            Integrator::Path(_) => 0,
+            Integrator::Ir(_, ir) => ir.caustic_paths(),
         }
     }
 

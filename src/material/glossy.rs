@@ -54,6 +54,11 @@ impl Glossy {
         }
     }
 
+    /// Probability that [`Glossy::sample`] picks the diffuse lobe, `P_d`.
+    pub fn diffuse_probability(&self) -> f32 {
+        self.diffuse_probability
+    }
+
     /// `cos^n α` with `cos α = ŵi·R(ŵo)`, in f64 with both directions renormalised (see module
     /// doc), 0 beyond 90°.
     fn phong_cosine_power(&self, wo: Vec3, wi: Vec3) -> f64 {
@@ -119,7 +124,7 @@ impl Glossy {
     /// `r + (r (cos α − 1) + sin α (s cos φ + t sin φ))` with `cos α − 1 = expm1(ln u/(n+1))`, so
     /// the only rounding of the narrow lobe's offset from r is the final one: f32 cannot hold
     /// `cos α` near 1 to better than 6e-8, which is 1e-3 of `1 − cos α` at n = 1e4.
-    fn sample_phong_lobe(&self, wo: Vec3, u: Vec2) -> Vec3 {
+    pub(super) fn sample_phong_lobe(&self, wo: Vec3, u: Vec2) -> Vec3 {
         let log_u = u.x.max(f32::MIN_POSITIVE).ln() / (self.exponent + 1.0);
         let cos_alpha_minus_one = log_u.exp_m1();
         let sin_alpha = (-(2.0 * log_u).exp_m1()).max(0.0).sqrt();

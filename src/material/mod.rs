@@ -70,6 +70,7 @@ mod dielectric;
 mod diffuse;
 pub mod fresnel;
 mod glossy;
+pub mod lobes;
 mod mirror;
 #[cfg(test)]
 pub(crate) mod test_support;
@@ -79,6 +80,7 @@ mod tests;
 pub use dielectric::Dielectric;
 pub use diffuse::Diffuse;
 pub use glossy::Glossy;
+pub use lobes::{LobeSample, LobeSplit};
 pub use mirror::Mirror;
 
 use glam::Vec2;

@@ -119,6 +119,7 @@ pub struct Sampler {
 /// Tags separating the camera and light-path key spaces.
 const CAMERA_PATHS: u64 = 0x6361_6d65_7261;
 const LIGHT_PATHS: u64 = 0x6c69_6768_7400;
+const CAUSTIC_PATHS: u64 = 0x6361_7573_7463;
 
 /// The per-kind state of one stream.
 #[derive(Clone, Copy, Debug)]
@@ -212,7 +213,19 @@ impl Sampler {
     /// Stream of light path number `index` (VPL generation), at dimension 0: point `index` of one
     /// global sequence, scrambled independently of the camera paths.
     pub fn light_path(&self, index: u64) -> SampleStream {
-        let light = hash_combine(self.seed, LIGHT_PATHS);
+        self.global_path(LIGHT_PATHS, index)
+    }
+
+    /// Stream of caustic light path number `index` (light tracing onto the film): a sequence of
+    /// its own, scrambled independently of the VPL light paths, so the two budgets are
+    /// independent estimates.
+    pub fn caustic_path(&self, index: u64) -> SampleStream {
+        self.global_path(CAUSTIC_PATHS, index)
+    }
+
+    /// Point `index` of the global sequence tagged `domain`.
+    fn global_path(&self, domain: u64, index: u64) -> SampleStream {
+        let light = hash_combine(self.seed, domain);
         // 32-bit sequences: each block of 2^32 paths gets its own scramble.
         let block = hash_combine(light, index >> 32);
         let generator = match self.kind {

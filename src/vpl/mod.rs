@@ -1,5 +1,5 @@
 //! Virtual point lights: the vertices of quasi-random light paths, and the film splats of the
-//! light that reaches the camera through specular chains.
+//! light that reaches the camera through mirrors, glass and near-specular lobes.
 //!
 //! A light path starts on an emitter chosen by power, y₀ ~ p_A, with a cosine-distributed direction
 //! ω₀ ~ p_ω (both from the sampler's light-path stream), and carries the weight
@@ -20,18 +20,20 @@
 //! BSDF toward a receiver (glossy VPLs). Specular vertices store nothing: a VPL on a mirror would
 //! need a delta connection. A VPL only lights the side of its surface that the light arrived on.
 //!
-//! Caustics. Light that arrives at a diffuse point through mirrors or glass (L S⁺ D) is stored in
-//! the VPLs that follow the chain, but a camera vertex seeing such a point receives that light from
-//! the specular direction, which no shadow ray to a VPL can follow. So every light-path vertex
-//! whose previous vertex was specular is also connected to the camera and splatted onto the film
-//! (light tracing, with the pinhole's importance, [`crate::camera::Camera::project`]). Those L S⁺
-//! D E paths are in no VPL sum, so nothing is counted twice. Not covered, and written down: light
-//! through a specular chain seen through a second specular chain (L S⁺ D S⁺ E), and caustic light
-//! at the hit points of the compensation rays.
+//! Chain lobes. A connection evaluates the BSDF at both ends, so VPLs sit only on vertices with
+//! a connectable lobe and radiate through those lobes only ([`crate::material::LobeSplit`]):
+//! mirror, glass and near-specular Phong lobes are chain lobes, which light and camera paths
+//! pass through by sampling. Light that reaches a camera-seen point through chain lobes
+//! (L … S⁺ D E) is estimated twice, by light tracing with its own budget of paths
+//! ([`caustics`]) and by the camera's gathering through the chain, weighted by MIS.
 
+mod caustics;
 mod generate;
+mod walk;
 
-pub use generate::generate_pass;
+pub use caustics::{trace_caustics, CausticMis, CausticSplats, CausticStrategy};
+pub use generate::generate_vpls;
+pub use walk::SAFETY_DEPTH;
 
 use crate::geometry::{offset_ray_origin, Frame};
 use crate::integrator::RayCounts;
@@ -123,9 +125,10 @@ pub struct VplPass {
     pub subset_start: Vec<usize>,
     /// Light paths traced (N).
     pub paths: u32,
-    /// Radiance splatted onto the film by caustic connections (row-major), if the scene has
-    /// specular materials.
-    pub splat: Option<Vec<Vec3>>,
+    /// Radiance splatted onto the film by caustic light tracing, if the scene has chain lobes.
+    pub caustics: Option<CausticSplats>,
+    /// The camera the pass is rendered for (caustic MIS needs the pixel's density).
+    pub camera: Option<crate::camera::Camera>,
     /// Rays traced while building the pass.
     pub rays: RayCounts,
 }

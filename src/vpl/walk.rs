@@ -1,0 +1,176 @@
+//! One quasi-random walk from the emitters, shared by the VPL paths and the caustic paths.
+//!
+//! The walk samples one lobe per vertex ([`LobeSplit::sample`]) and remembers, for the vertex it
+//! arrives at, whether the light came through chain lobes (mirror, glass, near-specular Phong)
+//! and where that chain began: the last vertex z that the light left through a connectable lobe
+//! (or the emitter), and the chain's first vertex s_k. The caustic MIS weight
+//! ([`super::caustics::CausticMis`]) is a function of exactly those vertices.
+
+use crate::geometry::{Frame, Ray};
+use crate::integrator::RayCounts;
+use crate::material::{LobeSplit, TransportMode};
+use crate::sampling::{dimensions as dim, SampleStream};
+use crate::scene::{Scene, SurfaceHit};
+use crate::light::EmissionSample;
+use glam::Vec3;
+
+/// Surface vertices after which a light path is cut even if roulette has not ended it (counted).
+pub const SAFETY_DEPTH: u32 = 1024;
+
+/// Where the chain of chain-lobe vertices in front of a vertex began.
+#[derive(Clone, Copy, Debug)]
+pub struct ChainOrigin {
+    /// z: the last vertex the light left through a connectable lobe, or the emitter point.
+    pub z: Vec3,
+    /// Unit geometric normal at z (zero for point and spot lights).
+    pub z_ng: Vec3,
+    /// Light-side area density of z (light choice × 1/area for an emitter; the scene's
+    /// 1/area for a surface vertex); `None` for point and spot lights, which no camera path
+    /// can reach.
+    pub z_density: Option<f32>,
+    /// s_k: the chain's first vertex after z.
+    pub sk: Vec3,
+    /// Unit geometric normal at s_k.
+    pub sk_ng: Vec3,
+}
+
+/// The emitter vertex of a light path.
+pub struct EmitterVertex {
+    /// Index of the light in the scene's light set.
+    pub light: usize,
+    /// Its selection probability.
+    pub pmf: f32,
+    /// The emission sample (point, normal, direction, densities).
+    pub emission: EmissionSample,
+}
+
+/// A surface vertex of a light path.
+pub struct LightVertex<'a> {
+    /// The hit.
+    pub hit: &'a SurfaceHit,
+    /// Shading frame at the hit.
+    pub frame: &'a Frame,
+    /// Unit direction toward the previous vertex (where the light came from).
+    pub toward_light: Vec3,
+    /// Path weight α (flux before the division by the number of paths).
+    pub beta: Vec3,
+    /// The previous vertex: position and geometric normal (zero for point and spot lights).
+    pub previous: (Vec3, Vec3),
+    /// `Some` when the light arrived through a chain lobe at the previous vertex.
+    pub chain: Option<ChainOrigin>,
+}
+
+/// Walks the light path of `stream` (dimensions of ARCHITECTURE.md's light-path table):
+/// `emitter` sees its first vertex, `vertex` every surface vertex it reaches.
+#[allow(clippy::too_many_arguments)]
+pub fn walk_light_path(
+    scene: &Scene,
+    split: &LobeSplit,
+    stream: &mut SampleStream,
+    inverse_scene_area: f32,
+    rays: &mut RayCounts,
+    emitter: &mut dyn FnMut(&EmitterVertex),
+    vertex: &mut dyn FnMut(&LightVertex),
+) {
+    let lights = scene.lights();
+    stream.seek(dim::LIGHT_PATH_CHOICE);
+    let u_choice = stream.next_1d();
+    stream.seek(dim::LIGHT_PATH_POSITION);
+    let u_position = stream.next_2d();
+    stream.seek(dim::LIGHT_PATH_DIRECTION);
+    let u_direction = stream.next_2d();
+
+    let Some((li, pmf, _)) = lights.sample(u_choice) else {
+        return;
+    };
+    let light = &lights.lights()[li];
+    let Some(emission) = light.sample_emission(u_position, u_direction) else {
+        return;
+    };
+    if !(pmf > 0.0 && emission.pdf_pos > 0.0) {
+        return;
+    }
+    emitter(&EmitterVertex {
+        light: li,
+        pmf,
+        emission,
+    });
+    // α₁ = L_e |cos| / (p_light p_A p_ω).
+    let mut beta = emission.weight / pmf;
+    if !(beta.max_element() > 0.0 && beta.is_finite()) {
+        return;
+    }
+    let delta = light.is_delta();
+    let mut ray = if delta {
+        // A point light may lie exactly on a surface: t = 0 there is not a hit.
+        Ray::leaving_point(emission.p, emission.dir)
+    } else {
+        Ray::spawn(emission.p, emission.n, emission.dir)
+    };
+    let mut previous = (emission.p, emission.n);
+    // z, its normal and density: the emitter until the light leaves a vertex by a connectable lobe.
+    let mut origin = (emission.p, emission.n, (!delta).then_some(pmf * emission.pdf_pos));
+    let mut chain: Option<ChainOrigin> = None;
+
+    for depth in 0..SAFETY_DEPTH {
+        rays.closest += 1;
+        let Some(hit) = scene.intersect(&ray) else {
+            return;
+        };
+        let bsdf = &scene.material(hit.material).bsdf;
+        let toward_light = -ray.dir.normalize();
+        let frame = Frame::from_normal(hit.ns);
+        vertex(&LightVertex {
+            hit: &hit,
+            frame: &frame,
+            toward_light,
+            beta,
+            previous,
+            chain,
+        });
+
+        // ---- continue the walk ----------------------------------------------------------------
+        stream.seek(dim::light_bounce(depth));
+        let u_lobe = stream.next_1d();
+        let u_dir = stream.next_2d();
+        let u_roulette = stream.next_1d();
+        let Some(ls) = split.sample(
+            bsdf,
+            frame.to_local(toward_light),
+            u_lobe,
+            u_dir,
+            TransportMode::Importance,
+        ) else {
+            return;
+        };
+        let next = frame.to_world(ls.wi);
+        // Reflection stays on the side of the true surface the light arrived on.
+        if !bsdf.has_delta() && next.dot(hit.ng) * toward_light.dot(hit.ng) <= 0.0 {
+            return;
+        }
+        // Roulette on the surface's reflectivity (the quasi-random walk).
+        let q = ls.weight.max_element().min(1.0);
+        if !(q > 0.0) || u_roulette >= q {
+            return;
+        }
+        beta *= ls.weight / q;
+        if !beta.is_finite() {
+            return;
+        }
+        chain = if ls.chain {
+            Some(chain.unwrap_or(ChainOrigin {
+                z: origin.0,
+                z_ng: origin.1,
+                z_density: origin.2,
+                sk: hit.p,
+                sk_ng: hit.ng,
+            }))
+        } else {
+            origin = (hit.p, hit.ng, Some(inverse_scene_area));
+            None
+        };
+        previous = (hit.p, hit.ng);
+        ray = Ray::spawn(hit.p, hit.ng, next);
+    }
+    rays.capped_paths += 1;
+}
