@@ -181,3 +181,55 @@ fn ir_image_is_invariant_under_scaling() {
         );
     }
 }
+
+/// Light reaching camera-seen points through a mirror (caustics-mirror) and through glass
+/// (caustics-glass) is estimated by light tracing alone, by camera gathering alone, and by their
+/// MIS combination: the three image means agree within 4 combined standard errors, and the
+/// combination's total per-pixel variance is below either strategy's alone. The VPL sums and
+/// residual rays are the same samples under all three (same seed, same dimensions), so the
+/// differences are the caustic strategies' own.
+#[test]
+fn caustic_strategies_agree_and_their_mis_combination_has_the_lowest_variance() {
+    use radiant::render::{render, Silent};
+    use radiant::vpl::CausticStrategy;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut failures = Vec::new();
+    for name in ["caustics-mirror", "caustics-glass"] {
+        let scene = Scene::load(&root.join(name)).unwrap();
+        let runs: Vec<(CausticStrategy, DVec3, DVec3, f64)> = [
+            CausticStrategy::Mis,
+            CausticStrategy::LightTracing,
+            CausticStrategy::Gathering,
+        ]
+        .into_iter()
+        .map(|strategy| {
+            let mut s = settings(IntegratorKind::Ir, SamplerKind::Random, 64, 3, 32);
+            s.ir.caustics = Some(strategy);
+            let out = render(&scene, &s, &mut Silent).unwrap();
+            assert_eq!(out.stats.rays.invalid_samples, 0, "{name} {strategy:?}");
+            let variance: f64 = out
+                .film
+                .variance_of_mean()
+                .pixels()
+                .iter()
+                .map(|v| v.x as f64 + v.y as f64 + v.z as f64)
+                .sum();
+            let mean = out.film.mean().mean();
+            let se = out.film.variance_of_image_mean().map(f64::sqrt);
+            eprintln!("{name} {strategy:?}: mean {mean:.5} ± {se:.5}, total variance {variance:.4e}");
+            (strategy, mean, se, variance)
+        })
+        .collect();
+        let (_, mis_mean, mis_se, mis_var) = runs[0];
+        for &(strategy, mean, se, var) in &runs[1..] {
+            let sigma = (se * se + mis_se * mis_se).map(f64::sqrt);
+            assert_within(&format!("{name}: {strategy:?} vs MIS"), mean, mis_mean, sigma, 4.0);
+            if mis_var >= var {
+                failures.push(format!(
+                    "{name}: MIS variance {mis_var:.4e} not below {strategy:?}'s {var:.4e}"
+                ));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}

@@ -70,29 +70,13 @@ fn tiny_bright_and_huge_dim_emitters_agree_with_path_tracing() {
     ir_and_path_agree("tiny-bright-emitter", 32);
 }
 
-/// Phong exponent 1e4: the VPL sum is unbiased but heavy-tailed (two needle lobes must line
-/// up), so the default `ir` is only checked for valid output; measured at 1024 passes it sits 8 %
-/// below the path tracer, as does `ir-unbounded`, while 512 passes of 64 paths land above it
-/// with one huge pass: a tail, not a bias. With b → 0 every VPL contribution goes through the
-/// residual rays (BSDF-sampled) and the mean is the path tracer's.
+/// Phong exponent 1e4 on every wall: the Phong lobes are chain lobes (sampled like mirrors,
+/// never connected), so the default `ir` has no heavy tail left and agrees with the path tracer.
+/// (With the lobe connected to VPLs, `--near-specular inf`, 1024 passes read 8 % low: the rare
+/// huge terms of two needle lobes lining up had not been drawn yet.)
 #[test]
-fn glossy_walls_stay_finite_and_agree_with_path_tracing_through_residual_rays() {
-    let scene = stiff("glossy-walls");
-    render_valid("glossy ir", &scene, &small(IntegratorKind::Ir, 8, 32, 1));
-    let mut s = small(IntegratorKind::Ir, 64, 32, 1);
-    s.ir.bound = Some(1e-30);
-    let ir = render_valid("glossy ir b=1e-30", &scene, &s);
-    let path = render_valid(
-        "glossy path",
-        &scene,
-        &small(IntegratorKind::Path, 64, 32, 1),
-    );
-    let sigma = (ir.std_error * ir.std_error + path.std_error * path.std_error).map(f64::sqrt);
-    eprintln!(
-        "glossy: ir b=1e-30 {:.5} ± {:.2}, path {:.5} ± {:.2}",
-        ir.mean, ir.std_error, path.mean, path.std_error
-    );
-    assert_within("glossy: ir b=1e-30 vs path", ir.mean, path.mean, sigma, 4.0);
+fn glossy_walls_at_phong_1e4_agree_with_path_tracing() {
+    ir_and_path_agree("glossy-walls", 64);
 }
 
 #[test]

@@ -128,6 +128,16 @@ pub fn converge_command(args: ConvergeArgs) -> Result<ExitCode> {
                 last.metrics.rel_mse
             );
         }
+        // The final picture of each method, for side-by-side viewing.
+        std::fs::create_dir_all(&args.out).map_err(|e| {
+            radiant::Error::Settings(format!("cannot create {}: {e}", args.out.display()))
+        })?;
+        radiant::film::write_png_preview(
+            &args
+                .out
+                .join(format!("final-{}.png", method.label().replace(':', "-"))),
+            &curve.image,
+        )?;
         curves.push(curve);
     }
     let reference_info = match &args.reference {

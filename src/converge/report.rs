@@ -216,15 +216,15 @@ pub fn summary(curves: &[Curve], ctx: &SummaryContext) -> String {
     let _ = writeln!(s, "\n## Final snapshot\n");
     let _ = writeln!(
         s,
-        "| method | seconds | passes | Mrays/s | RMSE | RMSE no emitter | relMSE | mean signed error | max error |"
+        "| method | seconds | passes | Mrays/s | RMSE | RMSE no emitter | relMSE | mean signed error | max error | fireflies | mean error / s.e. |"
     );
-    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for c in curves {
         if let Some(last) = c.snapshots.last() {
             let m = &last.metrics;
             let _ = writeln!(
                 s,
-                "| {} | {:.2} | {} | {:.2} | {} | {} | {} | {} | {} |",
+                "| {} | {:.2} | {} | {:.2} | {} | {} | {} | {} | {} | {} | {} |",
                 c.method.label(),
                 last.seconds,
                 last.passes,
@@ -238,6 +238,8 @@ pub fn summary(curves: &[Curve], ctx: &SummaryContext) -> String {
                 sci(m.rel_mse),
                 m.mean_signed_error.map(sci).unwrap_or_else(|| "–".into()),
                 m.max_error.map(sci).unwrap_or_else(|| "–".into()),
+                c.fireflies,
+                c.mean_z.map_or("–".into(), |z| format!("{z:.2}")),
             );
         }
     }

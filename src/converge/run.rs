@@ -124,6 +124,13 @@ pub struct Curve {
     pub invalid_samples: u64,
     /// Threads used.
     pub threads: usize,
+    /// Pass values counted as fireflies over the run ([`crate::render::RenderStats::fireflies`]).
+    pub fireflies: u64,
+    /// The final image (the film's mean).
+    pub image: crate::film::Image,
+    /// The largest per-channel |mean(image) − mean(reference)| / s.e.(mean(image)) of the final
+    /// image (the s.e. from the spread of the pass means); `None` without a reference.
+    pub mean_z: Option<f64>,
 }
 
 /// Which error a curve shows.
@@ -185,6 +192,7 @@ impl Curve {
 }
 
 /// What a snapshot is compared with.
+#[derive(Clone, Copy)]
 pub enum Target<'a> {
     /// A reference image.
     Reference(&'a Image),
@@ -319,6 +327,7 @@ pub fn run_method(
     let mut observer = SnapshotObserver::new(display, target, mask, checkpoints);
     let out = render(scene, &render_settings, &mut observer)?;
     let (mut snapshots, evaluation) = observer.into_snapshots();
+    let image = out.film.mean();
     let total_rays = out.stats.rays.total();
     let passes = out.stats.passes.max(1);
     for s in &mut snapshots {
@@ -333,6 +342,15 @@ pub fn run_method(
         rays: total_rays,
         invalid_samples: out.stats.rays.invalid_samples,
         threads: out.stats.threads,
+        fireflies: out.stats.fireflies,
+        mean_z: match target {
+            Target::Reference(r) => {
+                let se = out.film.variance_of_image_mean().map(f64::sqrt);
+                Some(((image.mean() - r.mean()).abs() / se).max_element())
+            }
+            Target::PassVariance => None,
+        },
+        image,
     })
 }
 

@@ -144,9 +144,9 @@ enum Link {
         from: Vec3,
         /// |cos θ| of the direction at `from` (shading normal).
         cos_from: f32,
-        /// `Some(p_cam · p_c)` when `from` is seen directly by the camera and MIS is on: the
+        /// `Some(S p_C)` when `from` is seen directly by the camera and MIS is on: the
         /// camera-side density of the direction, for the caustic weight.
-        seen: Option<f32>,
+        seen: Option<f64>,
         /// `from` is seen directly by the camera.
         camera_seen: bool,
     },
@@ -155,9 +155,6 @@ enum Link {
     Pending {
         /// S p_C of the chain's first direction.
         camera_density: f64,
-        /// The previous vertex (s_k if this one is z) and its geometric normal.
-        previous: Vec3,
-        previous_ng: Vec3,
     },
 }
 
@@ -248,7 +245,6 @@ impl InstantRadiosity {
                 strategy,
                 camera_samples: subsets,
                 light_paths: light_paths.min(u32::MAX as u64) as u32,
-                inverse_scene_area: 1.0 / scene_area(scene).max(f32::MIN_POSITIVE),
             },
         })
     }
@@ -382,14 +378,21 @@ impl InstantRadiosity {
             let chain = self.split.has_chain(bsdf);
             let w = self.weights(scene, &link, &v, wo);
             // ---- roulette on the step that led here, knowing what it can still add ------------
+            // The residual fraction takes part (a residual ray with max{G−b,0}/G ≈ 0 is not
+            // worth following); an MIS weight does not: rouletting on it would turn the
+            // weighted sum of two strategies back into choosing one, with its variance.
             if !matches!(link, Link::Camera) {
-                let reach = [
+                let reach = if matches!(link, Link::Pending { .. }) {
+                    1.0
+                } else {
+                    [
                     if emits { w.emit } else { 0.0 },
                     if connectable { w.connect } else { 0.0 },
                     if chain { w.chain.unwrap_or(1.0) } else { 0.0 },
-                ]
-                .into_iter()
-                .fold(0.0f32, f32::max);
+                    ]
+                    .into_iter()
+                    .fold(0.0f32, f32::max)
+                };
                 let q = (step.0.max_element() * reach).min(1.0);
                 if !(q > 0.0) || step.1 >= q {
                     return total;
@@ -425,18 +428,14 @@ impl InstantRadiosity {
                     Some(c) => (ls.weight * c, Link::Through, f32::INFINITY),
                     None => {
                         let camera_density = match link {
-                            Link::Pending { camera_density, .. } => camera_density,
-                            _ => self.first_chain_density(&link, &v, wo),
+                            Link::Pending { camera_density } => camera_density,
+                            Link::Connectable {
+                                seen: Some(density),
+                                ..
+                            } => density,
+                            _ => 0.0,
                         };
-                        (
-                            ls.weight,
-                            Link::Pending {
-                                camera_density,
-                                previous: v.p,
-                                previous_ng: v.ng,
-                            },
-                            f32::INFINITY,
-                        )
+                        (ls.weight, Link::Pending { camera_density }, f32::INFINITY)
                     }
                 }
             } else {
@@ -473,7 +472,7 @@ impl InstantRadiosity {
         total
     }
 
-    /// p_cam(y) · p_c(y: c → ω) for a camera-seen vertex y and its connectable-lobe direction.
+    /// S p_C for a camera-seen vertex y and its connectable-lobe direction `wi_local`.
     fn camera_seen_density(
         &self,
         pass: &VplPass,
@@ -482,28 +481,13 @@ impl InstantRadiosity {
         wo: Vec3,
         wo_local: Vec3,
         wi_local: Vec3,
-    ) -> f32 {
+    ) -> f64 {
         let Some((_, importance)) = pass.camera.as_ref().and_then(|c| c.project(y.p)) else {
             return 0.0;
         };
-        importance * wo.dot(y.ng).abs() * self.split.pdf_connectable(bsdf, wo_local, wi_local)
-    }
-
-    /// S p_C of the direction from the camera-seen vertex to s₁ = `s1` (reached by `link`).
-    fn first_chain_density(&self, link: &Link, s1: &SurfaceHit, wo_s1: Vec3) -> f64 {
-        match *link {
-            Link::Connectable {
-                from,
-                seen: Some(density),
-                ..
-            } => self.caustics.camera_density(
-                1.0,
-                density,
-                wo_s1.dot(s1.ng),
-                (s1.p - from).length_squared(),
-            ),
-            _ => 0.0,
-        }
+        let p_cam = importance * wo.dot(y.ng).abs();
+        let pdf = self.split.pdf_connectable(bsdf, wo_local, wi_local);
+        self.caustics.camera_density(p_cam, pdf, wi_local.z)
     }
 
     /// The weights of vertex `v`'s contributions, from how it was reached.
@@ -540,11 +524,7 @@ impl InstantRadiosity {
                     chain,
                 }
             }
-            Link::Pending {
-                camera_density,
-                previous,
-                previous_ng,
-            } => {
+            Link::Pending { camera_density } => {
                 // v is the chain origin z of whatever light it contributes.
                 let mis = &self.caustics;
                 let emitter = scene.lights().light_of_triangle(v.triangle).and_then(|l| {
@@ -553,13 +533,12 @@ impl InstantRadiosity {
                         _ => None,
                     }
                 });
-                let weight = |density: Option<f32>| {
-                    let light = mis.light_density(v.p, v.ng, density, previous, previous_ng);
-                    mis.camera_weight(camera_density, light)
-                };
+                let weight =
+                    |density: Option<f32>| mis.camera_weight(camera_density, mis.light_density(density));
                 Weights {
                     emit: emitter.map_or(0.0, |d| weight(Some(d))),
-                    connect: weight(Some(mis.inverse_scene_area)),
+                    // A surface origin z: light tracing's alone (see `crate::vpl::caustics`).
+                    connect: weight(None),
                     chain: None,
                 }
             }
@@ -732,21 +711,6 @@ impl InstantRadiosity {
         let value = radiated * f_y * g;
         contributes(value).then_some(value)
     }
-}
-
-/// Total surface area of the scene's triangles: p(z) = 1/area of a surface chain origin.
-fn scene_area(scene: &Scene) -> f32 {
-    let mesh = scene.mesh();
-    let area: f64 = mesh
-        .triangles
-        .iter()
-        .map(|t| {
-            let [a, b, c] = t.map(|i| mesh.positions[i as usize].as_dvec3());
-            0.5 * (b - a).cross(c - a).length()
-        })
-        .filter(|a| a.is_finite())
-        .sum();
-    area as f32
 }
 
 /// The lobe choice, direction and roulette numbers of camera-path vertex `depth` (its whole

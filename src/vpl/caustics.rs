@@ -12,26 +12,35 @@
 //!   of the same estimator) is taken.
 //!
 //! Each is weighted by the power heuristic with sample counts, w_cam = (S p_C)² / ((S p_C)² +
-//! (M p_L)²), w_light = 1 − w_cam, with the densities of the vertices the two strategies make
-//! differently, as in a bidirectional path tracer (Veach's thesis §10.2; pbrt-v3's BDPT weights),
-//! chain vertices counting 1 on both sides as pbrt counts delta vertices:
+//! (M p_L)²), w_light = 1 − w_cam (Veach's thesis §9.2), with the densities of the ray at the two
+//! ends of the chain in ray space (area × projected solid angle), which mirrors and glass carry
+//! through unchanged (étendue; the η² of refraction is left out):
 //!
-//!   p_C = p_cam(y) · p_c(y: c → s₁) |cos θ_{s₁}| / d²(y, s₁)
-//!   p_L = p(z) · (|cos θ_{z→s_k}| / π) · |cos θ_{s_k}| / d²(z, s_k)
+//!   p_C = p_cam(y) · p_c(y: c → ω) / |cos θ_y(ω)|,      p_L = p(z) · p_ω(z → ω_z) / |cos θ_z(ω_z)|
 //!
-//! with p_cam(y) = W(y) |cos θ_y| (the pixel's area density at y) and p_c the density of a
-//! connectable-lobe sample at y. Decisions, and why: p(z) is the emitter's exact density
-//! (light choice × 1/area) when z is the emitter, and the uniform 1/(scene area) when z is a
-//! surface vertex; z's outgoing density is the cosine density whatever z's lobes. Both are
-//! functions of the path only (any such function gives an unbiased combination, since the two
-//! weights sum to one for every path), and they keep the weight independent of how z itself was
-//! lit, which the camera side cannot know for a residual hit. Paths from point and spot lights
-//! through a chain to y are light tracing's alone (w_light = 1): no camera path can hit a point.
+//! with p_cam(y) = W(y) |cos θ_y(c)| the pixel's area density at y and p_c the density of a
+//! connectable-lobe sample at y. For one plane mirror this is the exact ratio of the two
+//! strategies' densities of the path (both convert to the same unfolded distance, which cancels);
+//! for curved chains it leaves out the chain's focusing, as a bidirectional path tracer's weights
+//! leave out delta vertices. z's outgoing density is the cosine density p_ω/|cos| = 1/π (exact for
+//! an area emitter), and p(z) = light choice × 1/area.
+//!
+//! Decision: chains whose origin z is a **surface vertex** (L … D S⁺ D E: light that reached z
+//! indirectly) are light tracing's alone (w_light = 1), and so are chains from point and spot
+//! lights (no camera path can hit a point). Camera gathering would take them through the VPL sum
+//! at z, whose light comes from the pass's N shared light paths (32 by default), where light
+//! tracing has M independent ones per pass (one per pixel); a path-density weight counts neither
+//! the sharing nor the VPL estimate's own variance. Measured (`caustic_strategies_agree_…`, 32²,
+//! 64 passes, total per-pixel variance): with those chains weighted by a path-density proxy as
+//! well, MIS was worse than light tracing alone on both the mirror and the glass scene (1.296 vs
+//! 1.268, 1.959 vs 1.300); with them given to light tracing, below it on both (1.2673 vs 1.2675,
+//! 1.2995 vs 1.2997) and far below gathering alone (1.673, 2.322). Any such split is unbiased: the
+//! two weights sum to one for every path.
 //!
 //! Memory: the splats of a pass are a sorted list of (pixel, value), not a film, so a batch of
 //! passes costs what the passes splat.
 
-use super::walk::{walk_light_path, ChainOrigin, LightVertex};
+use super::walk::{walk_light_path, LightVertex};
 use crate::camera::Camera;
 use crate::geometry::Ray;
 use crate::integrator::{contributes, RayCounts};
@@ -84,38 +93,22 @@ pub struct CausticMis {
     pub camera_samples: u32,
     /// M: caustic light paths per pass.
     pub light_paths: u32,
-    /// 1 / (total surface area of the scene): p(z) of a surface vertex z.
-    pub inverse_scene_area: f32,
 }
 
 impl CausticMis {
-    /// S p_C for y seen by the camera with area density `p_cam`, a connectable-lobe density
-    /// `pdf_y` toward s₁, which lies at squared distance `d2` with `cos_s1` to its normal.
-    pub fn camera_density(&self, p_cam: f32, pdf_y: f32, cos_s1: f32, d2: f32) -> f64 {
-        self.camera_samples as f64 * p_cam as f64 * pdf_y as f64 * (cos_s1 as f64).abs()
-            / d2 as f64
+    /// S p_C for y seen by the camera with area density `p_cam`, whose chain direction has the
+    /// connectable-lobe density `pdf_y` and the cosine `cos_y` at y.
+    pub fn camera_density(&self, p_cam: f32, pdf_y: f32, cos_y: f32) -> f64 {
+        self.camera_samples as f64 * p_cam as f64 * pdf_y as f64 / (cos_y as f64).abs()
     }
 
-    /// M p_L for the chain origin z (area density `z_density`; `None` for a point light) whose
-    /// chain starts at s_k.
-    pub fn light_density(&self, z: Vec3, z_ng: Vec3, z_density: Option<f32>, sk: Vec3, sk_ng: Vec3) -> f64 {
-        let Some(pz) = z_density else {
-            return f64::INFINITY;
-        };
-        let d = (sk - z).as_dvec3();
-        let d2 = d.length_squared();
-        if !(d2 > 0.0) {
-            return f64::INFINITY;
+    /// M p_L for a chain origin z of area density `z_density` (`None`: a point or spot light, or
+    /// a surface vertex, which only light tracing takes).
+    pub fn light_density(&self, z_density: Option<f32>) -> f64 {
+        match z_density {
+            Some(pz) => self.light_paths as f64 * pz as f64 * FRAC_1_PI,
+            None => f64::INFINITY,
         }
-        let w = d / d2.sqrt();
-        let cos_z = w.dot(z_ng.as_dvec3()).abs();
-        let cos_sk = w.dot(sk_ng.as_dvec3()).abs();
-        self.light_paths as f64 * pz as f64 * cos_z * FRAC_1_PI * cos_sk / d2
-    }
-
-    /// M p_L of a chain origin recorded by a light path.
-    pub fn light_density_of(&self, o: &ChainOrigin) -> f64 {
-        self.light_density(o.z, o.z_ng, o.z_density, o.sk, o.sk_ng)
     }
 
     /// The camera strategy's weight w_cam from S p_C and M p_L (power heuristic); the light
@@ -205,7 +198,6 @@ pub fn trace_caustics(
                     scene,
                     split,
                     &mut stream,
-                    mis.inverse_scene_area,
                     &mut rays,
                     &mut |_| {},
                     &mut vertex,
@@ -260,16 +252,9 @@ fn splat_to_camera(
         return None;
     }
     if mis.strategy == CausticStrategy::Mis {
-        let (s1, s1_ng) = v.previous;
-        let d2 = (s1 - hit.p).length_squared();
         let p_cam = importance * to_eye.dot(hit.ng).abs();
-        let camera_density = mis.camera_density(
-            p_cam,
-            split.pdf_connectable(bsdf, wo, wi),
-            v.toward_light.dot(s1_ng),
-            d2,
-        );
-        value *= 1.0 - mis.camera_weight(camera_density, mis.light_density_of(origin));
+        let camera_density = mis.camera_density(p_cam, split.pdf_connectable(bsdf, wo, wi), wi.z);
+        value *= 1.0 - mis.camera_weight(camera_density, mis.light_density(origin.z_density));
         if !contributes(value) {
             return None;
         }

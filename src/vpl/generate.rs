@@ -68,7 +68,6 @@ pub fn generate_vpls(
             scene,
             split,
             &mut stream,
-            0.0,
             &mut rays,
             &mut emitter,
             &mut vertex,

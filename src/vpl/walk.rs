@@ -3,8 +3,7 @@
 //! The walk samples one lobe per vertex ([`LobeSplit::sample`]) and remembers, for the vertex it
 //! arrives at, whether the light came through chain lobes (mirror, glass, near-specular Phong)
 //! and where that chain began: the last vertex z that the light left through a connectable lobe
-//! (or the emitter), and the chain's first vertex s_k. The caustic MIS weight
-//! ([`super::caustics::CausticMis`]) is a function of exactly those vertices.
+//! (or the emitter). The caustic MIS weight ([`super::caustics::CausticMis`]) needs z's density.
 
 use crate::geometry::{Frame, Ray};
 use crate::integrator::RayCounts;
@@ -20,18 +19,10 @@ pub const SAFETY_DEPTH: u32 = 1024;
 /// Where the chain of chain-lobe vertices in front of a vertex began.
 #[derive(Clone, Copy, Debug)]
 pub struct ChainOrigin {
-    /// z: the last vertex the light left through a connectable lobe, or the emitter point.
-    pub z: Vec3,
-    /// Unit geometric normal at z (zero for point and spot lights).
-    pub z_ng: Vec3,
-    /// Light-side area density of z (light choice × 1/area for an emitter; the scene's
-    /// 1/area for a surface vertex); `None` for point and spot lights, which no camera path
-    /// can reach.
+    /// Light-side area density of z, the last vertex the light left through a connectable lobe,
+    /// when z is an area emitter (light choice × 1/area); `None` when z is a point or spot light
+    /// or a surface vertex (chains that light tracing alone takes).
     pub z_density: Option<f32>,
-    /// s_k: the chain's first vertex after z.
-    pub sk: Vec3,
-    /// Unit geometric normal at s_k.
-    pub sk_ng: Vec3,
 }
 
 /// The emitter vertex of a light path.
@@ -54,8 +45,6 @@ pub struct LightVertex<'a> {
     pub toward_light: Vec3,
     /// Path weight α (flux before the division by the number of paths).
     pub beta: Vec3,
-    /// The previous vertex: position and geometric normal (zero for point and spot lights).
-    pub previous: (Vec3, Vec3),
     /// `Some` when the light arrived through a chain lobe at the previous vertex.
     pub chain: Option<ChainOrigin>,
 }
@@ -67,7 +56,6 @@ pub fn walk_light_path(
     scene: &Scene,
     split: &LobeSplit,
     stream: &mut SampleStream,
-    inverse_scene_area: f32,
     rays: &mut RayCounts,
     emitter: &mut dyn FnMut(&EmitterVertex),
     vertex: &mut dyn FnMut(&LightVertex),
@@ -107,9 +95,8 @@ pub fn walk_light_path(
     } else {
         Ray::spawn(emission.p, emission.n, emission.dir)
     };
-    let mut previous = (emission.p, emission.n);
-    // z, its normal and density: the emitter until the light leaves a vertex by a connectable lobe.
-    let mut origin = (emission.p, emission.n, (!delta).then_some(pmf * emission.pdf_pos));
+    // z's density: the emitter's until the light leaves a vertex by a connectable lobe.
+    let mut origin = (!delta).then_some(pmf * emission.pdf_pos);
     let mut chain: Option<ChainOrigin> = None;
 
     for depth in 0..SAFETY_DEPTH {
@@ -125,7 +112,6 @@ pub fn walk_light_path(
             frame: &frame,
             toward_light,
             beta,
-            previous,
             chain,
         });
 
@@ -158,18 +144,11 @@ pub fn walk_light_path(
             return;
         }
         chain = if ls.chain {
-            Some(chain.unwrap_or(ChainOrigin {
-                z: origin.0,
-                z_ng: origin.1,
-                z_density: origin.2,
-                sk: hit.p,
-                sk_ng: hit.ng,
-            }))
+            Some(ChainOrigin { z_density: origin })
         } else {
-            origin = (hit.p, hit.ng, Some(inverse_scene_area));
+            origin = None;
             None
         };
-        previous = (hit.p, hit.ng);
         ray = Ray::spawn(hit.p, hit.ng, next);
     }
     rays.capped_paths += 1;
