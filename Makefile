@@ -64,3 +64,15 @@ ir-equal-time: deps $(EQUAL_TIME_REF)
 $(EQUAL_TIME_REF):
 	cargo run --release --quiet -- reference cornell-box --spp 8192 --chunk 2048 \
 		--resolution 256x256 -o $@ --progress plain
+
+# Issue 10's suite: ir against path at equal time (snapshots 1..32 s) on every kind of material,
+# against a long path-traced reference per scene (rendered when missing: slow), into
+# docs/instant-radiosity/suite/ (README.md table, per-scene plots and side-by-side pictures).
+SUITE_SCENES ?= cornell-box cornell-specular cornell-glossy stiff/light-near-wall glossy-floor light-through-glass
+SUITE_RES ?= 64x64
+SUITE_REF_SPP ?= 16384
+SUITE_BUDGET ?= 32
+.PHONY: ir-suite
+ir-suite: deps
+	cargo build --release --quiet
+	scripts/ir-suite docs/instant-radiosity/suite $(SUITE_RES) $(SUITE_REF_SPP) $(SUITE_BUDGET) $(SUITE_SCENES)
