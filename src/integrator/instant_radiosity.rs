@@ -363,8 +363,9 @@ impl InstantRadiosity {
         let mut total = Vec3::ZERO;
         let mut beta = Vec3::ONE;
         let mut link = Link::Camera;
-        // The weight of the step that reached the current vertex, and its roulette number.
-        let mut step = (Vec3::ONE, 0.0f32);
+        // The step that reached the current vertex: its weight, the part of it roulette follows,
+        // and its roulette number.
+        let mut step = (Vec3::ONE, 1.0f32, 0.0f32);
         for depth in 0..SAFETY_DEPTH {
             counts.closest += 1;
             let Some(v) = scene.intersect(&ray) else {
@@ -393,8 +394,8 @@ impl InstantRadiosity {
                     .into_iter()
                     .fold(0.0f32, f32::max)
                 };
-                let q = (step.0.max_element() * reach).min(1.0);
-                if !(q > 0.0) || step.1 >= q {
+                let q = (step.1 * reach).min(1.0);
+                if !(q > 0.0) || step.2 >= q {
                     return total;
                 }
                 beta *= step.0 / q;
@@ -464,7 +465,14 @@ impl InstantRadiosity {
             if !(weight.max_element() > 0.0) {
                 return total;
             }
-            step = (weight, u_roulette);
+            // Refraction scales radiance by (η_i/η_t)² and back on leaving; a smooth dielectric
+            // loses no energy, so its steps are not rouletted (pbrt's etaScale, in effect).
+            let follows = if matches!(bsdf, crate::material::Bsdf::Dielectric(_)) {
+                1.0
+            } else {
+                weight.max_element()
+            };
+            step = (weight, follows, u_roulette);
             link = next;
             ray = Ray::spawn_bounded(v.p, v.ng, dir, t_max);
         }
