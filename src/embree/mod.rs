@@ -50,6 +50,7 @@ mod sys;
 mod tests;
 
 use std::ffi::{CStr, CString};
+use std::mem::MaybeUninit;
 use std::ptr::NonNull;
 use std::sync::{Arc, Mutex};
 
@@ -614,22 +615,33 @@ impl Accel {
             hits.len(),
             "intersect_batch: one hit slot per ray"
         );
-        let mut packets = [INACTIVE_RAYHIT8; PACKETS_PER_CALL];
+        let mut packets = [const { MaybeUninit::<sys::rd_rayhit8>::uninit() }; PACKETS_PER_CALL];
         for (rays, hits) in rays.chunks(BATCH_CHUNK).zip(hits.chunks_mut(BATCH_CHUNK)) {
+            // Only the packets this chunk uses are written (a fill of all 32 cost a 21 KB
+            // memset per call, for batches of one or two packets).
             let mut count = 0;
             for (rays, p) in rays.chunks(8).zip(packets.iter_mut()) {
-                pack_rays(rays, &mut p.ray);
-                p.hit.geom_id = [sys::RD_INVALID_ID; 8];
-                p.hit.inst_id = [sys::RD_INVALID_ID; 8];
+                p.write(sys::rd_rayhit8 {
+                    ray: pack_rays(rays),
+                    hit: INACTIVE_RAYHIT8.hit,
+                });
                 count += 1;
             }
             // SAFETY: the scene is committed and live; `packets` holds at least `count`
-            // (≤ PACKETS_PER_CALL) 32-byte-aligned `RTCRayHit8`s with every input field set,
-            // which Embree reads and writes only within [0, count).
+            // (≤ PACKETS_PER_CALL) 32-byte-aligned `RTCRayHit8`s, the first `count` written
+            // just above with every input field set; Embree reads and writes only within
+            // [0, count).
             unsafe {
-                sys::rd_intersect8(self.scene.0.as_ptr(), packets.as_mut_ptr(), count, false)
+                sys::rd_intersect8(
+                    self.scene.0.as_ptr(),
+                    packets.as_mut_ptr().cast::<sys::rd_rayhit8>(),
+                    count,
+                    false,
+                )
             };
-            for (hits, p) in hits.chunks_mut(8).zip(&packets) {
+            for (hits, p) in hits.chunks_mut(8).zip(&packets[..count]) {
+                // SAFETY: the first `count` packets were written above.
+                let p = unsafe { p.assume_init_ref() };
                 // A full packet has a fixed trip count: unrolled, no bounds checks.
                 if let Some(full) = hits.first_chunk_mut::<8>() {
                     unpack_hits(p, full);
@@ -650,23 +662,35 @@ impl Accel {
             occluded.len(),
             "occluded_batch: one flag per ray"
         );
-        let mut packets = [INACTIVE_RAY8; PACKETS_PER_CALL];
+        let mut packets = [const { MaybeUninit::<sys::rd_ray8>::uninit() }; PACKETS_PER_CALL];
         for (rays, occluded) in rays
             .chunks(BATCH_CHUNK)
             .zip(occluded.chunks_mut(BATCH_CHUNK))
         {
+            // Only the packets this chunk uses are written: the 12 KB fill of all 32 packets was
+            // libc's `memmove` in the profile (10 % of an instant-radiosity render), for shadow
+            // batches of one or two packets.
             let mut count = 0;
             for (rays, p) in rays.chunks(8).zip(packets.iter_mut()) {
-                pack_rays(rays, p);
+                p.write(pack_rays(rays));
                 count += 1;
             }
             // SAFETY: the scene is committed and live; `packets` holds at least `count`
-            // 32-byte-aligned `RTCRay8`s with every field set, which Embree reads and writes
-            // (tfar) only within [0, count).
-            unsafe { sys::rd_occluded8(self.scene.0.as_ptr(), packets.as_mut_ptr(), count, false) };
+            // 32-byte-aligned `RTCRay8`s, the first `count` written just above with every field
+            // set, which Embree reads and writes (tfar) only within [0, count).
+            unsafe {
+                sys::rd_occluded8(
+                    self.scene.0.as_ptr(),
+                    packets.as_mut_ptr().cast::<sys::rd_ray8>(),
+                    count,
+                    false,
+                )
+            };
             // Embree sets tfar = −∞ on occluded active lanes; an inactive lane keeps tfar = 0
             // and a traceable ray has tfar ≥ 0, so `tfar < 0` is exactly "occluded".
-            for (occluded, p) in occluded.chunks_mut(8).zip(&packets) {
+            for (occluded, p) in occluded.chunks_mut(8).zip(&packets[..count]) {
+                // SAFETY: the first `count` packets were written above.
+                let p = unsafe { p.assume_init_ref() };
                 for (l, o) in occluded.iter_mut().enumerate() {
                     *o = p.tfar[l] < 0.0;
                 }
@@ -738,14 +762,14 @@ const INACTIVE_LANE: Ray = Ray {
     t_max: 0.0,
 };
 
-/// Transposes up to 8 rays into packet `p`; lanes past `rays.len()` and untraceable rays become
-/// inactive lanes with finite contents. Branch-free in the common case: each lane is copied and
-/// checked ([`is_traceable`] on the source ray, not read back from the packet, which would stall
-/// on store forwarding), and only a packet with an untraceable ray takes the fix-up loop. The
-/// fixed fields are rewritten too (4 vector stores), so the packet does not depend on Embree
-/// leaving them alone between calls.
+/// The packet of up to 8 rays; lanes past `rays.len()` and untraceable rays become inactive
+/// lanes with finite contents. Branch-free in the common case: each lane is copied and checked
+/// ([`is_traceable`] on the source ray, not read back from the packet, which would stall on store
+/// forwarding), and only a packet with an untraceable ray takes the fix-up loop. Every field is
+/// written, the fixed ones (time, mask, id, flags) from [`INACTIVE_RAY8`], so the packet does not
+/// depend on what a buffer held before.
 #[inline]
-fn pack_rays(rays: &[Ray], p: &mut sys::rd_ray8) {
+fn pack_rays(rays: &[Ray]) -> sys::rd_ray8 {
     /// Copies the lanes; returns whether the first `n` are all traceable.
     #[inline(always)]
     fn transpose<'a>(rays: impl Iterator<Item = &'a Ray>, n: usize, p: &mut sys::rd_ray8) -> bool {
@@ -763,12 +787,13 @@ fn pack_rays(rays: &[Ray], p: &mut sys::rd_ray8) {
         }
         all_traceable
     }
+    let mut p = INACTIVE_RAY8;
     let all_traceable = match <&[Ray; 8]>::try_from(rays) {
-        Ok(full) => transpose(full.iter(), 8, p),
+        Ok(full) => transpose(full.iter(), 8, &mut p),
         Err(_) => transpose(
             rays.iter().chain(std::iter::repeat(&INACTIVE_LANE)),
             rays.len(),
-            p,
+            &mut p,
         ),
     };
     if !all_traceable {
@@ -784,10 +809,7 @@ fn pack_rays(rays: &[Ray], p: &mut sys::rd_ray8) {
                 }
             })
             .chain(std::iter::repeat(&INACTIVE_LANE));
-        transpose(lanes, 0, p);
+        transpose(lanes, 0, &mut p);
     }
-    p.time = [0.0; 8];
-    p.mask = [u32::MAX; 8];
-    p.id = [0; 8];
-    p.flags = [0; 8];
+    p
 }

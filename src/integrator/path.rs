@@ -24,7 +24,7 @@ use crate::geometry::{Frame, Ray};
 use crate::material::TransportMode;
 use crate::sampling::{dimensions as dim, SampleStream};
 use crate::scene::Scene;
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 
 /// Vertices after which a path is cut even if roulette has not ended it; counted when it happens.
 pub const SAFETY_DEPTH: u32 = 1024;
@@ -120,22 +120,21 @@ impl PathTracer {
                 radiance += beta * le * weight;
             }
 
-            // The whole block of this vertex is drawn up front, so no branch shifts a dimension.
-            stream.seek(dim::bounce(depth));
-            let u_light_choice = stream.next_1d();
-            let u_light = stream.next_2d();
-            let u_lobe = stream.next_1d();
-            let u_direction = stream.next_2d();
-            let u_roulette = stream.next_1d();
-
+            // Each decision reads its own fixed dimension of this vertex's block, drawn only when
+            // the decision is taken (a mirror draws nothing, a diffuse vertex no lobe choice):
+            // no branch shifts a dimension, and the values are those a full draw would give.
+            let block = dim::bounce(depth);
             let bsdf = &material.bsdf;
             let frame = Frame::from_normal(hit.ns);
             let wo = frame.to_local(wo_world);
 
             // ---- next-event estimation ------------------------------------------------------
             if bsdf.has_non_delta() {
-                if let Some((li, pmf, _)) = lights.sample(u_light_choice) {
+                if let Some((li, pmf, _)) =
+                    lights.sample(draw_1d(stream, block + dim::LIGHT_CHOICE))
+                {
                     let light = &lights.lights()[li];
+                    let u_light = draw_2d(stream, block + dim::LIGHT_POSITION);
                     if let Some(ls) = light.sample_li(hit.p, u_light) {
                         // Reflection only on the side of the geometric normal the viewer is on.
                         let same_side = ls.wi.dot(hit.ng) * wo_world.dot(hit.ng) > 0.0;
@@ -161,6 +160,17 @@ impl PathTracer {
             }
 
             // ---- BSDF sampling ----------------------------------------------------------------
+            let inputs = bsdf.sample_inputs();
+            let u_lobe = if inputs.lobe {
+                draw_1d(stream, block + dim::BSDF_LOBE)
+            } else {
+                0.0
+            };
+            let u_direction = if inputs.direction {
+                draw_2d(stream, block + dim::BSDF_DIRECTION)
+            } else {
+                Vec2::ZERO
+            };
             let Some(bs) = bsdf.sample(wo, u_lobe, u_direction, TransportMode::Radiance) else {
                 break;
             };
@@ -180,7 +190,7 @@ impl PathTracer {
             // ---- Russian roulette -------------------------------------------------------------
             if depth >= ROULETTE_START {
                 let q = beta.max_element().min(1.0);
-                if u_roulette >= q {
+                if draw_1d(stream, block + dim::ROULETTE) >= q {
                     break;
                 }
                 beta /= q;
@@ -192,6 +202,20 @@ impl PathTracer {
         }
         radiance
     }
+}
+
+/// The value of dimension `dimension` of `stream`.
+#[inline]
+fn draw_1d(stream: &mut SampleStream, dimension: u32) -> f32 {
+    stream.seek(dimension);
+    stream.next_1d()
+}
+
+/// The values of dimensions `first` and `first + 1`, as a point in [0, 1)².
+#[inline]
+fn draw_2d(stream: &mut SampleStream, first: u32) -> Vec2 {
+    stream.seek(first);
+    stream.next_2d()
 }
 
 #[cfg(test)]

@@ -111,6 +111,16 @@ pub struct BsdfSample {
     pub delta: bool,
 }
 
+/// The inputs of [`Bsdf::sample`] a BSDF actually reads ([`Bsdf::sample_inputs`]); the others
+/// may be any value.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SampleInputs {
+    /// `u_lobe`, the lobe choice.
+    pub lobe: bool,
+    /// `u`, the 2-D direction within the lobe.
+    pub direction: bool,
+}
+
 /// The scattering function of a material. One variant per file of this module.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Bsdf {
@@ -300,6 +310,19 @@ impl Bsdf {
             Bsdf::Mirror(b) => Some(b.sample(wo)),
             Bsdf::Dielectric(b) => b.sample(wo, u_lobe, mode),
         }
+    }
+
+    /// Which random numbers [`Bsdf::sample`] reads. A caller drawing its values lazily (the path
+    /// tracer) draws only these; every value still has its own fixed sampler dimension, so the
+    /// ones left undrawn shift nothing.
+    pub fn sample_inputs(&self) -> SampleInputs {
+        let (lobe, direction) = match self {
+            Bsdf::Diffuse(_) => (false, true),
+            Bsdf::Glossy(_) => (true, true),
+            Bsdf::Mirror(_) => (false, false),
+            Bsdf::Dielectric(_) => (true, false),
+        };
+        SampleInputs { lobe, direction }
     }
 
     /// True when some lobe is a Dirac delta (mirror, glass).

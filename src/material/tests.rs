@@ -485,3 +485,41 @@ fn absurd_parameters_are_clear_errors() {
     })
     .is_ok());
 }
+
+#[test]
+fn sample_reads_only_the_inputs_it_declares() {
+    // The path tracer draws only the declared inputs; an undeclared one must not change a bit.
+    let bsdfs = [
+        Bsdf::Diffuse(Diffuse::new(Vec3::splat(0.5))),
+        glossy(0.3, 0.5, 20.0),
+        Bsdf::Mirror(Mirror::new(Vec3::splat(0.9))),
+        Bsdf::Dielectric(Dielectric::new(1.5)),
+    ];
+    let bits = |s: Option<BsdfSample>| {
+        s.map(|s| {
+            (
+                s.wi.to_array().map(f32::to_bits),
+                s.weight.to_array().map(f32::to_bits),
+                s.pdf.to_bits(),
+                s.delta,
+            )
+        })
+    };
+    let mut rng = SplitMix64::new(11);
+    for bsdf in bsdfs {
+        let inputs = bsdf.sample_inputs();
+        for _ in 0..200 {
+            let wo = direction(80.0 * rng.next_f32(), 6.0 * rng.next_f32())
+                * if rng.next_f32() < 0.5 { 1.0 } else { -1.0 };
+            let (u_lobe, u) = (rng.next_f32(), rng.next_vec2());
+            let reference = bits(bsdf.sample(wo, u_lobe, u, TransportMode::Radiance));
+            let other_lobe = if inputs.lobe { u_lobe } else { rng.next_f32() };
+            let other_u = if inputs.direction { u } else { rng.next_vec2() };
+            let other = bits(bsdf.sample(wo, other_lobe, other_u, TransportMode::Radiance));
+            assert_eq!(
+                reference, other,
+                "{bsdf:?} reads an input it does not declare"
+            );
+        }
+    }
+}

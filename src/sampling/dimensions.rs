@@ -1,7 +1,9 @@
 //! The dimension budget: which sampler dimension feeds which decision.
 //!
 //! Every random decision reads a fixed dimension, whatever branch was taken before it, so a value
-//! depends only on (pixel, sample index, dimension, seed). Each bounce reads its whole block.
+//! depends only on (pixel, sample index, dimension, seed). A decision seeks its own dimension, so a
+//! vertex may leave the values it does not use undrawn (the path tracer does) without shifting any
+//! other.
 //!
 //! | dimensions                         | camera path (per pixel sample)                    |
 //! |------------------------------------|---------------------------------------------------|

@@ -31,7 +31,7 @@
 //! - Dimensions ≥ [`HALTON_DIMENSIONS`] are padded with hashed pseudo-random values (high
 //!   prime bases are poorly distributed anyway).
 
-use super::hash::{hash_combine, high32, mix64};
+use super::hash::{hash_combine, hash_dimension, high32, mix64};
 use super::u32_to_unit_f32;
 
 /// Number of Halton dimensions (primes); higher dimensions are padded pseudo-randomly.
@@ -301,7 +301,7 @@ impl HaltonStream {
             1 => self.index3,
             _ => self.index,
         };
-        let permutation_key = hash_combine(self.key, dimension as u64);
+        let permutation_key = hash_dimension(self.key, dimension);
         let bits = match BASES.get(dimension as usize) {
             Some(base) => scrambled_fixed_point(base, index, permutation_key),
             None => high32(mix64(permutation_key ^ mix64(index))),

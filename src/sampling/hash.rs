@@ -24,7 +24,37 @@ pub(crate) const fn mix64(mut z: u64) -> u64 {
 /// Hash of a key and one more word: `mix64(key ⊕ mix64(word + φ·2^64))`. Not symmetric, so
 /// `(a, b)` and `(b, a)` give unrelated keys.
 pub(crate) const fn hash_combine(key: u64, word: u64) -> u64 {
-    mix64(key ^ mix64(word.wrapping_add(0x9e37_79b9_7f4a_7c15)))
+    mix64(key ^ mix64(word.wrapping_add(GOLDEN_GAMMA)))
+}
+
+/// φ·2^64, SplitMix64's increment.
+const GOLDEN_GAMMA: u64 = 0x9e37_79b9_7f4a_7c15;
+
+/// `mix64(d + φ·2^64)` for the first [`TABLED_DIMENSIONS`] dimensions: the word half of
+/// `hash_combine(key, d)`, which every generator evaluates once per value.
+const TABLED_DIMENSIONS: usize = 256;
+
+const fn mixed_dimensions() -> [u64; TABLED_DIMENSIONS] {
+    let mut t = [0u64; TABLED_DIMENSIONS];
+    let mut d = 0;
+    while d < TABLED_DIMENSIONS {
+        t[d] = mix64((d as u64).wrapping_add(GOLDEN_GAMMA));
+        d += 1;
+    }
+    t
+}
+
+static MIXED_DIMENSIONS: [u64; TABLED_DIMENSIONS] = mixed_dimensions();
+
+/// `hash_combine(key, dimension as u64)`, bitwise, with the word's mix looked up for the low
+/// dimensions (one `mix64` per value instead of two).
+#[inline]
+pub(crate) fn hash_dimension(key: u64, dimension: u32) -> u64 {
+    let word = match MIXED_DIMENSIONS.get(dimension as usize) {
+        Some(&w) => w,
+        None => mix64((dimension as u64).wrapping_add(GOLDEN_GAMMA)),
+    };
+    mix64(key ^ word)
 }
 
 /// The top 32 bits of a 64-bit hash.
@@ -90,6 +120,15 @@ pub(crate) fn permutation_element(i: u32, n: u32, key: u64) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn hash_dimension_is_hash_combine() {
+        for key in [0u64, 1, 0xdead_beef_1234_5678, u64::MAX] {
+            for d in (0..600u32).chain([u32::MAX - 1, u32::MAX]) {
+                assert_eq!(hash_dimension(key, d), hash_combine(key, d as u64));
+            }
+        }
+    }
 
     #[test]
     fn permutation_element_is_a_permutation_for_many_sizes_and_keys() {

@@ -17,7 +17,7 @@
 //! - Light paths have no pixel to stratify in: they are PCG32 streams like `random`.
 
 use super::dimensions;
-use super::hash::{hash_combine, high32, permutation_element};
+use super::hash::{hash_combine, hash_dimension, high32, permutation_element};
 use super::u32_to_unit_f32;
 
 /// Dimensions below this one are stratified; above, pseudo-random.
@@ -65,7 +65,7 @@ impl JitteredStream {
 
     #[inline]
     pub(crate) fn sample(&self, dimension: u32) -> f32 {
-        let jitter = high32(hash_combine(self.sample_key, dimension as u64));
+        let jitter = high32(hash_dimension(self.sample_key, dimension));
         if dimension >= STRATIFIED_DIMENSIONS {
             return u32_to_unit_f32(jitter);
         }

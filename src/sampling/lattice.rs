@@ -30,7 +30,7 @@
 //! Fibonacci lattice [`FibonacciLattice`]: `n = F_m`, `x_i = (i / F_m, {i·F_{m−1} / F_m})`, the
 //! best 2-D lattice for smooth periodic integrands, but not extensible.
 
-use super::hash::{hash_combine, high32};
+use super::hash::{hash_dimension, high32};
 use super::{u32_to_unit_f32, ONE_MINUS_EPSILON};
 use glam::Vec2;
 
@@ -147,7 +147,7 @@ impl LatticeStream {
 
     #[inline]
     pub(crate) fn sample(&self, dimension: u32) -> f32 {
-        let shift = high32(hash_combine(self.key, dimension as u64));
+        let shift = high32(hash_dimension(self.key, dimension));
         u32_to_unit_f32(
             self.reversed_index
                 .wrapping_mul(korobov_generator(dimension))

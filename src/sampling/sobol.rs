@@ -34,7 +34,9 @@
 //!   2020), and pixels are decorrelated by the scramble seed, not by index offsets.
 
 use super::dimensions;
-use super::hash::{hash_combine, high32, nested_uniform_scramble};
+use super::hash::{
+    hash_combine, hash_dimension, high32, laine_karras_permutation, nested_uniform_scramble,
+};
 use super::u32_to_unit_f32;
 
 /// Dimensions taken from true Sobol' generator matrices; higher ones are padded.
@@ -147,7 +149,9 @@ pub fn sobol(index: u32, dimension: u32) -> Option<u32> {
     (dimension < SOBOL_DIMENSIONS).then(|| sobol_unchecked(index, dimension as usize))
 }
 
-/// XOR of the generator columns selected by the set bits of `index` (dimension in range).
+/// XOR of the generator columns selected by the set bits of `index` (dimension in range): the
+/// definition, one column per set bit. The streams read [`reversed_sobol`] instead; tests check
+/// that the two agree.
 #[inline]
 fn sobol_unchecked(index: u32, dimension: usize) -> u32 {
     if dimension == 0 {
@@ -161,6 +165,50 @@ fn sobol_unchecked(index: u32, dimension: usize) -> u32 {
         i &= i - 1;
     }
     x
+}
+
+/// `rev(sobol(i, d))` for every byte value of every byte of the index: entry `[d][b][v]` is the
+/// XOR of the bit-reversed columns `8b + j` of dimension d over the set bits j of v. Why: the
+/// scramble starts by reversing the Sobol' value ([`nested_uniform_scramble`] = rev ∘ LK ∘ rev),
+/// and reversal is linear over GF(2), so reversed columns give `rev(sobol(i, d))` directly; and
+/// the shuffled index of a stream is a random 32-bit word, so the one-column-per-set-bit loop
+/// ran ~16 times with an unpredictable exit. Four lookups and three XORs replace it (profile in
+/// docs/performance.md). 58 × 4 × 256 words = 232 KiB, built at compile time (one XOR per entry).
+type ByteTables = [[[u32; 256]; 4]; SOBOL_DIMENSIONS as usize];
+
+const fn reversed_byte_tables() -> ByteTables {
+    let v = generator_matrices();
+    let mut t = [[[0u32; 256]; 4]; SOBOL_DIMENSIONS as usize];
+    let mut d = 0;
+    while d < SOBOL_DIMENSIONS as usize {
+        let mut b = 0;
+        while b < 4 {
+            let mut value = 1usize;
+            while value < 256 {
+                // The entry of `value` is that of `value` without its lowest bit, plus that bit's column.
+                let low = value.trailing_zeros() as usize;
+                t[d][b][value] = t[d][b][value & (value - 1)] ^ v[d][8 * b + low].reverse_bits();
+                value += 1;
+            }
+            b += 1;
+        }
+        d += 1;
+    }
+    t
+}
+
+static REVERSED_BYTE_TABLES: ByteTables = reversed_byte_tables();
+
+/// `rev(sobol(index, dimension))` (dimension in range), by the byte tables.
+#[inline]
+fn reversed_sobol(index: u32, dimension: usize) -> u32 {
+    if dimension == 0 {
+        // Dimension 0 is rev(i): its reversal is the index itself.
+        return index;
+    }
+    let [t0, t1, t2, t3] = &REVERSED_BYTE_TABLES[dimension];
+    let [b0, b1, b2, b3] = index.to_le_bytes();
+    (t0[b0 as usize] ^ t1[b1 as usize]) ^ (t2[b2 as usize] ^ t3[b3 as usize])
 }
 
 /// Tag hashed with the key to seed the index shuffle (any constant distinct from dimensions).
@@ -190,12 +238,15 @@ pub fn owen_scrambled_sobol(index: u32, dimension: u32, key: u64) -> u32 {
     }
 }
 
+/// `nus(sobol(i', d), h(key, d))` = `rev(LK(rev(sobol(i', d)), h(key, d)))`, with the inner
+/// reversal folded into the tables.
 #[inline]
 fn scrambled_dimension(shuffled_index: u32, dimension: usize, key: u64) -> u32 {
-    nested_uniform_scramble(
-        sobol_unchecked(shuffled_index, dimension),
-        high32(hash_combine(key, dimension as u64)),
+    laine_karras_permutation(
+        reversed_sobol(shuffled_index, dimension),
+        high32(hash_dimension(key, dimension as u32)),
     )
+    .reverse_bits()
 }
 
 /// The stream of one pixel sample or light path: index and the key of its scramble. The shuffled
@@ -243,6 +294,23 @@ mod tests {
             .collect();
         assert_eq!(x, [0.0, 0.5, 0.75, 0.25, 0.625, 0.125, 0.375, 0.875]);
         assert_eq!(sobol(3, SOBOL_DIMENSIONS), None);
+    }
+
+    #[test]
+    fn byte_tables_give_the_reversed_definition() {
+        let indices = [0u32, 1, 2, 3, 255, 256, 0x8000_0000, 0xdead_beef, u32::MAX];
+        for d in 0..SOBOL_DIMENSIONS as usize {
+            for i in indices
+                .into_iter()
+                .chain((0..2000u32).map(|k| k.wrapping_mul(0x9e37_79b9)))
+            {
+                assert_eq!(
+                    reversed_sobol(i, d),
+                    sobol_unchecked(i, d).reverse_bits(),
+                    "d={d} i={i:#x}"
+                );
+            }
+        }
     }
 
     #[test]

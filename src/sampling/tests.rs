@@ -372,3 +372,72 @@ fn net_check_rejects_pseudo_random_points() {
         .collect();
     assert!(!is_base2_net(&points, 8));
 }
+
+/// FNV-1a (64-bit) over the bits of many values of `sampler`: pixel streams at extreme and
+/// ordinary pixels and indices, every dimension up to 320 (true and padded Sobol' dimensions,
+/// Halton primes, hashed dimensions), seeks backwards and forwards, and light paths.
+fn value_digest(sampler: Sampler) -> u64 {
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    let mut eat = |v: f32| {
+        for byte in v.to_bits().to_le_bytes() {
+            h = (h ^ byte as u64).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    };
+    let pixels = [(0u32, 0u32), (1, 0), (17, 33), (1919, 1079), (u32::MAX, 5)];
+    let indices = [
+        0u32,
+        1,
+        2,
+        3,
+        5,
+        17,
+        255,
+        256,
+        65_535,
+        65_536,
+        1 << 31,
+        u32::MAX,
+    ];
+    for &(x, y) in &pixels {
+        for &s in &indices {
+            let mut stream = sampler.pixel_sample(x, y, s);
+            for _ in 0..320 {
+                eat(stream.next_1d());
+            }
+            for d in [57u32, 3, 58, 200, 0, 61, 1] {
+                stream.seek(d);
+                eat(stream.next_1d());
+            }
+        }
+    }
+    for p in [0u64, 1, 2, 977, 65_536, (1 << 32) - 1, 1 << 32, u64::MAX] {
+        let mut stream = sampler.light_path(p);
+        for _ in 0..100 {
+            eat(stream.next_1d());
+        }
+    }
+    h
+}
+
+#[test]
+fn values_are_bitwise_those_of_the_reference_implementation() {
+    // Digests of the implementation before the speed work of issue 11 (commit f5e21eb): any
+    // optimisation of the generators must leave every value bitwise unchanged (images, resumes
+    // and merged films depend on it).
+    let expected: [(SamplerKind, u64); 5] = [
+        (SamplerKind::Random, 0xac3bafac5477733c),
+        (SamplerKind::Jittered, 0xad4eb79e7f22502f),
+        (SamplerKind::Halton, 0x09a718820ec9ed9e),
+        (SamplerKind::Sobol, 0xd1edd5cf9d8591b4),
+        (SamplerKind::Lattice, 0xe98032103b800347),
+    ];
+    let mut got = Vec::new();
+    for &(kind, _) in &expected {
+        let a = value_digest(Sampler::new(kind, 0, (1920, 1080)).with_samples_per_pixel(16));
+        let b = value_digest(Sampler::new(kind, 0x5eed, (64, 48)));
+        got.push((kind, a ^ b.rotate_left(17)));
+    }
+    for (e, g) in expected.iter().zip(&got) {
+        assert_eq!(e.1, g.1, "{:?} values changed: digest {:#018x}", e.0, g.1);
+    }
+}

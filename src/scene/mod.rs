@@ -219,10 +219,15 @@ impl Scene {
 
     /// Closest hits of many rays (batched through Embree where that is faster).
     pub fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<SurfaceHit>]) {
-        let mut raw = vec![None; rays.len()];
-        self.accel.intersect_batch(rays, &mut raw);
-        for ((out, h), ray) in hits.iter_mut().zip(raw).zip(rays) {
-            *out = h.map(|h| self.surface_hit(ray, h.prim_id, h.u, h.v, h.t));
+        // Embree's hits go through a stack buffer, a chunk at a time: no allocation per call.
+        const CHUNK: usize = 64;
+        let mut raw = [None; CHUNK];
+        for (rays, hits) in rays.chunks(CHUNK).zip(hits.chunks_mut(CHUNK)) {
+            let raw = &mut raw[..rays.len()];
+            self.accel.intersect_batch(rays, raw);
+            for ((out, h), ray) in hits.iter_mut().zip(raw.iter()).zip(rays) {
+                *out = h.map(|h| self.surface_hit(ray, h.prim_id, h.u, h.v, h.t));
+            }
         }
     }
 
