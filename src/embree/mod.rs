@@ -623,7 +623,7 @@ impl Accel {
             for (rays, p) in rays.chunks(8).zip(packets.iter_mut()) {
                 p.write(sys::rd_rayhit8 {
                     ray: pack_rays(rays),
-                    hit: INACTIVE_RAYHIT8.hit,
+                    hit: NO_HITS8,
                 });
                 count += 1;
             }
@@ -722,36 +722,18 @@ fn unpack_hits(p: &sys::rd_rayhit8, hits: &mut [Option<Hit>]) {
 const PACKETS_PER_CALL: usize = 32;
 const BATCH_CHUNK: usize = 8 * PACKETS_PER_CALL;
 
-/// A packet whose lanes are all inactive (`tnear > tfar`), with finite contents and the fixed
-/// fields (time, mask, id, flags) as in [`embree_ray`].
-const INACTIVE_RAY8: sys::rd_ray8 = sys::rd_ray8 {
-    org_x: [0.0; 8],
-    org_y: [0.0; 8],
-    org_z: [0.0; 8],
-    tnear: [1.0; 8],
-    dir_x: [0.0; 8],
-    dir_y: [0.0; 8],
-    dir_z: [1.0; 8],
-    time: [0.0; 8],
-    tfar: [0.0; 8],
-    mask: [u32::MAX; 8],
-    id: [0; 8],
-    flags: [0; 8],
-};
-
-const INACTIVE_RAYHIT8: sys::rd_rayhit8 = sys::rd_rayhit8 {
-    ray: INACTIVE_RAY8,
-    hit: sys::rd_hit8 {
-        ng_x: [0.0; 8],
-        ng_y: [0.0; 8],
-        ng_z: [0.0; 8],
-        u: [0.0; 8],
-        v: [0.0; 8],
-        prim_id: [sys::RD_INVALID_ID; 8],
-        geom_id: [sys::RD_INVALID_ID; 8],
-        inst_id: [sys::RD_INVALID_ID; 8],
-        inst_prim_id: [sys::RD_INVALID_ID; 8],
-    },
+/// The hit half of a closest-hit packet before the query: no geometry, no instance, finite
+/// outputs (Embree writes them only on hits, and every lane is read back).
+const NO_HITS8: sys::rd_hit8 = sys::rd_hit8 {
+    ng_x: [0.0; 8],
+    ng_y: [0.0; 8],
+    ng_z: [0.0; 8],
+    u: [0.0; 8],
+    v: [0.0; 8],
+    prim_id: [sys::RD_INVALID_ID; 8],
+    geom_id: [sys::RD_INVALID_ID; 8],
+    inst_id: [sys::RD_INVALID_ID; 8],
+    inst_prim_id: [sys::RD_INVALID_ID; 8],
 };
 
 /// The ray an unused lane carries: inactive (`tnear > tfar`), finite.
@@ -763,53 +745,30 @@ const INACTIVE_LANE: Ray = Ray {
 };
 
 /// The packet of up to 8 rays; lanes past `rays.len()` and untraceable rays become inactive
-/// lanes with finite contents. Branch-free in the common case: each lane is copied and checked
-/// ([`is_traceable`] on the source ray, not read back from the packet, which would stall on store
-/// forwarding), and only a packet with an untraceable ray takes the fix-up loop. Every field is
-/// written, the fixed ones (time, mask, id, flags) from [`INACTIVE_RAY8`], so the packet does not
-/// depend on what a buffer held before.
-#[inline]
+/// lanes with finite contents. Built as one value from the selected lanes (a select per lane,
+/// no branch: [`is_traceable`] is branch-free) and inlined, so it is written straight into the
+/// caller's packet slot: an out-of-line version copied a 384-byte constant and its result through
+/// `memcpy` (the profile in docs/performance.md). Every field is written, the fixed ones (time,
+/// mask, id, flags) as in [`embree_ray`], so the packet does not depend on what a buffer held.
+#[inline(always)]
 fn pack_rays(rays: &[Ray]) -> sys::rd_ray8 {
-    /// Copies the lanes; returns whether the first `n` are all traceable.
-    #[inline(always)]
-    fn transpose<'a>(rays: impl Iterator<Item = &'a Ray>, n: usize, p: &mut sys::rd_ray8) -> bool {
-        let mut all_traceable = true;
-        for (l, r) in rays.enumerate().take(8) {
-            p.org_x[l] = r.origin.x;
-            p.org_y[l] = r.origin.y;
-            p.org_z[l] = r.origin.z;
-            p.tnear[l] = r.t_min;
-            p.dir_x[l] = r.dir.x;
-            p.dir_y[l] = r.dir.y;
-            p.dir_z[l] = r.dir.z;
-            p.tfar[l] = r.t_max;
-            all_traceable &= is_traceable(r) | (l >= n);
-        }
-        all_traceable
+    let lane: [&Ray; 8] = std::array::from_fn(|l| match rays.get(l) {
+        // An untraceable ray is a caller bug, asserted in debug builds, and an inactive lane here.
+        Some(r) if checked_traceable(r) => r,
+        _ => &INACTIVE_LANE,
+    });
+    sys::rd_ray8 {
+        org_x: lane.map(|r| r.origin.x),
+        org_y: lane.map(|r| r.origin.y),
+        org_z: lane.map(|r| r.origin.z),
+        tnear: lane.map(|r| r.t_min),
+        dir_x: lane.map(|r| r.dir.x),
+        dir_y: lane.map(|r| r.dir.y),
+        dir_z: lane.map(|r| r.dir.z),
+        time: [0.0; 8],
+        tfar: lane.map(|r| r.t_max),
+        mask: [u32::MAX; 8],
+        id: [0; 8],
+        flags: [0; 8],
     }
-    let mut p = INACTIVE_RAY8;
-    let all_traceable = match <&[Ray; 8]>::try_from(rays) {
-        Ok(full) => transpose(full.iter(), 8, &mut p),
-        Err(_) => transpose(
-            rays.iter().chain(std::iter::repeat(&INACTIVE_LANE)),
-            rays.len(),
-            &mut p,
-        ),
-    };
-    if !all_traceable {
-        // Rare (and a caller bug, asserted in debug builds): transpose again, untraceable rays
-        // replaced by inactive lanes.
-        let lanes = rays
-            .iter()
-            .map(|r| {
-                if checked_traceable(r) {
-                    r
-                } else {
-                    &INACTIVE_LANE
-                }
-            })
-            .chain(std::iter::repeat(&INACTIVE_LANE));
-        transpose(lanes, 0, &mut p);
-    }
-    p
 }

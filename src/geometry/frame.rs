@@ -19,6 +19,7 @@ pub struct Frame {
 impl Frame {
     /// Frame around unit normal `n`, by the branchless construction of Duff et al., "Building an
     /// Orthonormal Basis, Revisited" (JCGT 2017): continuous everywhere except at n.z = 0 sign flip.
+    #[inline]
     pub fn from_normal(n: Vec3) -> Self {
         let sign = 1.0f32.copysign(n.z);
         let a = -1.0 / (sign + n.z);

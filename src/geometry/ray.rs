@@ -31,6 +31,7 @@ const SHADOW_END: f32 = 1.0 - 1.0 / 65536.0;
 
 impl Ray {
     /// An unbounded ray from `origin` along `dir`.
+    #[inline]
     pub fn new(origin: Vec3, dir: Vec3) -> Self {
         Ray {
             origin,
@@ -53,6 +54,7 @@ impl Ray {
 
     /// A ray leaving surface point `p` (geometric normal `ng`) in direction `dir`; the origin is
     /// offset to the side of the surface `dir` points to (the far side for transmission).
+    #[inline]
     pub fn spawn(p: Vec3, ng: Vec3, dir: Vec3) -> Self {
         Ray::new(offset_ray_origin(p, ng, dir), dir)
     }
@@ -68,6 +70,7 @@ impl Ray {
     /// Shadow segment from surface point `p` (normal `ng`) to `target`, which lies on a surface
     /// with normal `ng_target` (or is a point light: pass `None`). Both ends are offset toward each
     /// other's side, and the segment stops just short of the offset target.
+    #[inline]
     pub fn shadow(p: Vec3, ng: Vec3, target: Vec3, ng_target: Option<Vec3>) -> Self {
         let origin = offset_ray_origin(p, ng, target - p);
         let end = match ng_target {
@@ -108,6 +111,7 @@ pub fn point_self_intersection_distance(p: Vec3) -> f32 {
 
 /// Wächter–Binder origin offset: `p` moved off its surface (geometric normal `ng`) to the side that
 /// `dir` points to.
+#[inline]
 pub fn offset_ray_origin(p: Vec3, ng: Vec3, dir: Vec3) -> Vec3 {
     // Constants from the chapter: below `ORIGIN` in magnitude ULPs become too small, so a fixed
     // offset of `FLOAT_SCALE` is used; elsewhere the offset is `INT_SCALE` ULPs along n.

@@ -24,6 +24,7 @@ use crate::geometry::{Frame, Ray};
 use crate::material::TransportMode;
 use crate::sampling::{dimensions as dim, SampleStream};
 use crate::scene::Scene;
+use crate::simd;
 use glam::{Vec2, Vec3};
 
 /// Vertices after which a path is cut even if roulette has not ended it; counted when it happens.
@@ -77,7 +78,25 @@ impl PathTracer {
     }
 
     /// Radiance arriving along `ray` at the camera.
+    ///
+    /// Compiled twice, for baseline x86-64 and for AVX2 + FMA, and chosen at run time
+    /// ([`crate::simd`]); both give bitwise the same value.
     pub fn radiance(
+        &self,
+        scene: &Scene,
+        ray: Ray,
+        stream: &mut SampleStream,
+        counts: &mut RayCounts,
+    ) -> Vec3 {
+        simd::with_avx2_fma(
+            #[inline(always)]
+            || self.trace(scene, ray, stream, counts),
+        )
+    }
+
+    /// The estimator of [`PathTracer::radiance`].
+    #[inline(always)]
+    fn trace(
         &self,
         scene: &Scene,
         mut ray: Ray,

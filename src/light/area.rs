@@ -45,6 +45,7 @@ impl AreaLight {
     }
 
     /// Uniform point on the triangle.
+    #[inline]
     fn point(&self, u: Vec2) -> Vec3 {
         let b = square_to_uniform_triangle(u);
         let [p0, p1, p2] = self.vertices;
@@ -53,6 +54,7 @@ impl AreaLight {
 
     /// `d² / (cos θ_light A)` for the segment reference → p, with the unit direction and the
     /// distance; `None` behind the emitting side, at grazing angles or at zero distance.
+    #[inline]
     fn solid_angle_density(&self, reference: Vec3, p: Vec3) -> Option<(f32, Vec3, f32)> {
         let to_light = p - reference;
         let dist2 = to_light.length_squared();
@@ -70,6 +72,7 @@ impl AreaLight {
     }
 
     /// See [`super::Light::sample_li`].
+    #[inline]
     pub fn sample_li(&self, reference: Vec3, u: Vec2) -> Option<LightSample> {
         let p = self.point(u);
         let (pdf, wi, dist) = self.solid_angle_density(reference, p)?;
@@ -85,6 +88,7 @@ impl AreaLight {
     }
 
     /// See [`super::Light::pdf_li`].
+    #[inline]
     pub fn pdf_li(&self, reference: Vec3, p: Vec3) -> f32 {
         self.solid_angle_density(reference, p)
             .map_or(0.0, |(pdf, _, _)| pdf)

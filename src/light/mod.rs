@@ -108,6 +108,7 @@ pub enum Light {
 impl Light {
     /// A point on the light as seen from `reference`; `None` when it contributes nothing there
     /// (the reference lies behind a one-sided emitter, or on the light itself).
+    #[inline]
     pub fn sample_li(&self, reference: Vec3, u: Vec2) -> Option<LightSample> {
         match self {
             Light::Area(l) => l.sample_li(reference, u),
@@ -118,6 +119,7 @@ impl Light {
 
     /// Solid-angle density at `reference` with which [`Light::sample_li`] yields the point `p` on
     /// this light (hit by a BSDF-sampled ray); 0 for delta lights and from behind.
+    #[inline]
     pub fn pdf_li(&self, reference: Vec3, p: Vec3) -> f32 {
         match self {
             Light::Area(l) => l.pdf_li(reference, p),
@@ -165,6 +167,7 @@ impl Light {
     }
 
     /// True for lights that are a delta in position (point, spot).
+    #[inline]
     pub fn is_delta(&self) -> bool {
         !matches!(self, Light::Area(_))
     }

@@ -93,12 +93,14 @@ impl LightSet {
     }
 
     /// Every light, area lights first (in triangle order), then point, then spot lights.
+    #[inline]
     pub fn lights(&self) -> &[Light] {
         &self.lights
     }
 
     /// A light chosen by power: `(index, pmf, u remapped to [0,1) within the choice)`. `None`
     /// only for an empty set, which [`LightSet::new`] never builds.
+    #[inline]
     pub fn sample(&self, u: f32) -> Option<(usize, f32, f32)> {
         if self.lights.is_empty() {
             return None;
@@ -107,11 +109,13 @@ impl LightSet {
     }
 
     /// Probability that [`LightSet::sample`] picks light `index` (0 out of range).
+    #[inline]
     pub fn pmf(&self, index: usize) -> f32 {
         self.distribution.pmf(index)
     }
 
     /// The area light made from triangle `triangle`, if it emits.
+    #[inline]
     pub fn light_of_triangle(&self, triangle: u32) -> Option<usize> {
         match self.triangle_light.get(triangle as usize) {
             Some(&l) if l != NO_LIGHT => Some(l as usize),

@@ -22,6 +22,7 @@ impl Diffuse {
     }
 
     /// `ρ/π` when `wo` and `wi` are on the same side, else 0.
+    #[inline]
     pub fn eval(&self, wo: Vec3, wi: Vec3) -> Vec3 {
         match reflection_configuration(wo, wi) {
             Some(_) => self.albedo * FRAC_1_PI,
@@ -30,6 +31,7 @@ impl Diffuse {
     }
 
     /// `|cos θi|/π` on the side of `wo`, else 0.
+    #[inline]
     pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
         match reflection_configuration(wo, wi) {
             Some((_, wi)) => square_to_cosine_hemisphere_pdf(wi),
@@ -38,6 +40,7 @@ impl Diffuse {
     }
 
     /// Cosine-weighted `wi` on the side of `wo`; weight ρ.
+    #[inline]
     pub fn sample(&self, wo: Vec3, u: Vec2) -> Option<BsdfSample> {
         let w = square_to_cosine_hemisphere(u);
         if w.z <= 0.0 {

@@ -265,6 +265,7 @@ impl Material {
     }
 
     /// True when the material emits light (any channel of `Ke` positive).
+    #[inline]
     pub fn is_emissive(&self) -> bool {
         self.emission.max_element() > 0.0
     }
@@ -274,6 +275,7 @@ impl Bsdf {
     /// `f_s(wo, wi)` of the non-delta lobes (zero for mirror and glass). Local directions, both
     /// pointing away from the surface. The mode is accepted for symmetry with
     /// [`Bsdf::sample`]: every non-delta lobe here is reciprocal, so both modes agree.
+    #[inline]
     pub fn eval(&self, wo: Vec3, wi: Vec3, _mode: TransportMode) -> Vec3 {
         match self {
             Bsdf::Diffuse(b) => b.eval(wo, wi),
@@ -284,6 +286,7 @@ impl Bsdf {
 
     /// Solid-angle density with which [`Bsdf::sample`] yields `wi` through its non-delta lobes,
     /// lobe selection included (zero for mirror and glass).
+    #[inline]
     pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
         match self {
             Bsdf::Diffuse(b) => b.pdf(wo, wi),
@@ -294,6 +297,7 @@ impl Bsdf {
 
     /// Draws `wi` given `wo`: `u_lobe` chooses the lobe, `u` the direction within it. `None`
     /// when the drawn direction does not exist (below the surface for reflection, grazing `wo`).
+    #[inline]
     pub fn sample(
         &self,
         wo: Vec3,
@@ -315,6 +319,7 @@ impl Bsdf {
     /// Which random numbers [`Bsdf::sample`] reads. A caller drawing its values lazily (the path
     /// tracer) draws only these; every value still has its own fixed sampler dimension, so the
     /// ones left undrawn shift nothing.
+    #[inline]
     pub fn sample_inputs(&self) -> SampleInputs {
         let (lobe, direction) = match self {
             Bsdf::Diffuse(_) => (false, true),
@@ -331,6 +336,7 @@ impl Bsdf {
     }
 
     /// True when some lobe has a density (what VPL connections and next-event estimation use).
+    #[inline]
     pub fn has_non_delta(&self) -> bool {
         matches!(self, Bsdf::Diffuse(_) | Bsdf::Glossy(_))
     }

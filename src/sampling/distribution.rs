@@ -47,6 +47,7 @@ impl Distribution1D {
     }
 
     /// Probability of index `i`.
+    #[inline]
     pub fn pmf(&self, i: usize) -> f32 {
         match (self.cdf.get(i), self.cdf.get(i + 1)) {
             (Some(a), Some(b)) => (b - a) as f32,
@@ -56,6 +57,7 @@ impl Distribution1D {
 
     /// Index `i` with probability `pmf(i)`, its probability, and `u` re-scaled to [0,1) within the
     /// chosen entry (so one uniform number can serve twice, as in pbrt).
+    #[inline]
     pub fn sample(&self, u: f32) -> (usize, f32, f32) {
         let u = u as f64;
         // First entry whose upper cdf bound exceeds u; zero-weight entries are never chosen.

@@ -114,6 +114,10 @@ pub struct Sampler {
     strata: (u32, u32),
     /// `halton`: the film-scaled enumeration.
     halton: halton::PixelLayout,
+    /// `hash_combine(seed, CAMERA_PATHS)` and `hash_combine(seed, LIGHT_PATHS)`, hashed once
+    /// rather than per stream.
+    camera_key: u64,
+    light_key: u64,
 }
 
 /// Tags separating the camera and light-path key spaces.
@@ -148,6 +152,8 @@ impl Sampler {
             samples_per_pixel: None,
             strata: jittered::strata_grid(None),
             halton: halton::PixelLayout::new(resolution),
+            camera_key: hash_combine(seed, CAMERA_PATHS),
+            light_key: hash_combine(seed, LIGHT_PATHS),
         }
     }
 
@@ -181,7 +187,7 @@ impl Sampler {
 
     /// Stream of pixel `(x, y)`'s sample number `index`, at dimension 0.
     pub fn pixel_sample(&self, x: u32, y: u32, index: u32) -> SampleStream {
-        let camera = hash_combine(self.seed, CAMERA_PATHS);
+        let camera = self.camera_key;
         let pixel_key = hash_combine(hash_combine(camera, x as u64), y as u64);
         let generator = match self.kind {
             SamplerKind::Random => Generator::Random(random::RandomStream::new(hash_combine(
@@ -212,7 +218,7 @@ impl Sampler {
     /// Stream of light path number `index` (VPL generation), at dimension 0: point `index` of one
     /// global sequence, scrambled independently of the camera paths.
     pub fn light_path(&self, index: u64) -> SampleStream {
-        let light = hash_combine(self.seed, LIGHT_PATHS);
+        let light = self.light_key;
         // 32-bit sequences: each block of 2^32 paths gets its own scramble.
         let block = hash_combine(light, index >> 32);
         let generator = match self.kind {

@@ -23,6 +23,7 @@ pub fn square_to_uniform_disk_concentric(u: Vec2) -> Vec2 {
 
 /// Cosine-weighted direction on the +z hemisphere (Malley: lift the concentric disk).
 /// Density `cos θ / π` per solid angle.
+#[inline]
 pub fn square_to_cosine_hemisphere(u: Vec2) -> Vec3 {
     let d = square_to_uniform_disk_concentric(u);
     let z = (1.0 - d.length_squared()).max(0.0).sqrt();
@@ -30,6 +31,7 @@ pub fn square_to_cosine_hemisphere(u: Vec2) -> Vec3 {
 }
 
 /// Density of [`square_to_cosine_hemisphere`]: `max(cos θ, 0) / π`.
+#[inline]
 pub fn square_to_cosine_hemisphere_pdf(w: Vec3) -> f32 {
     w.z.max(0.0) * FRAC_1_PI
 }
@@ -70,6 +72,7 @@ pub fn square_to_uniform_cone(u: Vec2, cos_max: f32) -> Vec3 {
 
 /// Barycentric coordinates (b0, b1) of a uniform point on a triangle (the third is 1 − b0 − b1).
 /// Uses the square-root parameterisation, which keeps low-discrepancy structure reasonably well.
+#[inline]
 pub fn square_to_uniform_triangle(u: Vec2) -> Vec2 {
     let su = u.x.sqrt();
     Vec2::new(1.0 - su, u.y * su)

@@ -212,6 +212,7 @@ impl Scene {
     }
 
     /// Closest surface hit along `ray`.
+    #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<SurfaceHit> {
         let hit = self.accel.intersect(ray)?;
         Some(self.surface_hit(ray, hit.prim_id, hit.u, hit.v, hit.t))
@@ -232,6 +233,7 @@ impl Scene {
     }
 
     /// True when something lies on `ray`'s segment.
+    #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {
         self.accel.occluded(ray)
     }
@@ -241,6 +243,7 @@ impl Scene {
         self.accel.occluded_batch(rays, occluded)
     }
 
+    #[inline]
     fn surface_hit(&self, _ray: &Ray, prim: u32, u: f32, v: f32, t: f32) -> SurfaceHit {
         let tri = self.mesh.triangles[prim as usize];
         let [p0, p1, p2] = tri.map(|i| self.mesh.positions[i as usize]);
@@ -303,6 +306,7 @@ impl Scene {
     }
 
     /// Material `index`.
+    #[inline]
     pub fn material(&self, index: u32) -> &Material {
         &self.materials[index as usize]
     }
@@ -313,6 +317,7 @@ impl Scene {
     }
 
     /// The lights.
+    #[inline]
     pub fn lights(&self) -> &LightSet {
         &self.lights
     }

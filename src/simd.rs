@@ -1,0 +1,77 @@
+//! Runtime CPU-feature dispatch: hot code compiled a second time for AVX2 + FMA (x86-64-v3's
+//! vector and bit-manipulation instructions) and chosen at run time, so the binary stays built
+//! for baseline x86-64 and never needs a newer CPU than the one it runs on.
+//!
+//! [`with_avx2_fma`] runs a closure through a `#[target_feature(enable = "avx2,fma,…")]`
+//! trampoline when the CPU has those features (std caches the CPUID answer), and directly
+//! otherwise. Everything the compiler inlines into the closure is compiled for the wider
+//! instruction set: VEX three-operand encodings, BMI shifts and bit scans, 256-bit moves. Code it
+//! does not inline (Embree, out-of-line helpers) runs as it always does.
+//!
+//! Images do not depend on the choice: Rust never contracts `a·b + c` into a fused multiply-add
+//! on its own (only an explicit `mul_add` does, and the hot code has none), and every other
+//! instruction gives the IEEE result, so both versions compute bitwise the same values (tested
+//! by rendering with and without it; see `RADIANT_NO_AVX2` below).
+//!
+//! `RADIANT_NO_AVX2=1` in the environment forces the baseline version (read once): for
+//! comparing the two, and as a way out should a CPU misreport its features.
+//!
+//! This module holds the crate's only `unsafe` outside [`crate::embree`]: the call into the
+//! trampoline, whose precondition (the CPU has the features) is checked right before it.
+#![allow(unsafe_code)]
+
+use std::sync::OnceLock;
+
+/// Whether the CPU runs AVX2, FMA, BMI1/2 and LZCNT code, and the baseline is not forced.
+pub fn avx2_fma() -> bool {
+    static AVAILABLE: OnceLock<bool> = OnceLock::new();
+    *AVAILABLE.get_or_init(|| {
+        let forced_off = std::env::var_os("RADIANT_NO_AVX2").is_some_and(|v| v != "0");
+        !forced_off && detected()
+    })
+}
+
+#[cfg(target_arch = "x86_64")]
+fn detected() -> bool {
+    std::arch::is_x86_feature_detected!("avx2")
+        && std::arch::is_x86_feature_detected!("fma")
+        && std::arch::is_x86_feature_detected!("bmi1")
+        && std::arch::is_x86_feature_detected!("bmi2")
+        && std::arch::is_x86_feature_detected!("lzcnt")
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn detected() -> bool {
+    false
+}
+
+/// `f()`, compiled for AVX2 + FMA where the CPU has them (see the module doc). Mark the closure
+/// `#[inline(always)]` (otherwise it stays one out-of-line baseline function that both branches
+/// call) and its callees `#[inline]`, for them to be compiled that way too.
+#[inline(always)]
+pub fn with_avx2_fma<R>(f: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    if avx2_fma() {
+        // SAFETY: the only precondition of a `target_feature` function is that the CPU has the
+        // features, and `avx2_fma` has just checked each of them with CPUID.
+        return unsafe { avx2_fma_trampoline(f) };
+    }
+    f()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt")]
+unsafe fn avx2_fma_trampoline<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn both_versions_give_the_same_result() {
+        let work = || (1..2000u32).fold(0.0f32, |a, i| a * 0.999 + (i as f32).sqrt() / 3.0);
+        assert_eq!(with_avx2_fma(work).to_bits(), work().to_bits());
+    }
+}
