@@ -50,6 +50,7 @@ mod sys;
 mod tests;
 
 use std::ffi::{CStr, CString};
+use std::mem::MaybeUninit;
 use std::ptr::NonNull;
 use std::sync::{Arc, Mutex};
 
@@ -614,22 +615,33 @@ impl Accel {
             hits.len(),
             "intersect_batch: one hit slot per ray"
         );
-        let mut packets = [INACTIVE_RAYHIT8; PACKETS_PER_CALL];
+        let mut packets = [const { MaybeUninit::<sys::rd_rayhit8>::uninit() }; PACKETS_PER_CALL];
         for (rays, hits) in rays.chunks(BATCH_CHUNK).zip(hits.chunks_mut(BATCH_CHUNK)) {
+            // Only the packets this chunk uses are written (a fill of all 32 cost a 21 KB
+            // memset per call, for batches of one or two packets).
             let mut count = 0;
             for (rays, p) in rays.chunks(8).zip(packets.iter_mut()) {
-                pack_rays(rays, &mut p.ray);
-                p.hit.geom_id = [sys::RD_INVALID_ID; 8];
-                p.hit.inst_id = [sys::RD_INVALID_ID; 8];
+                p.write(sys::rd_rayhit8 {
+                    ray: pack_rays(rays),
+                    hit: NO_HITS8,
+                });
                 count += 1;
             }
             // SAFETY: the scene is committed and live; `packets` holds at least `count`
-            // (≤ PACKETS_PER_CALL) 32-byte-aligned `RTCRayHit8`s with every input field set,
-            // which Embree reads and writes only within [0, count).
+            // (≤ PACKETS_PER_CALL) 32-byte-aligned `RTCRayHit8`s, the first `count` written
+            // just above with every input field set; Embree reads and writes only within
+            // [0, count).
             unsafe {
-                sys::rd_intersect8(self.scene.0.as_ptr(), packets.as_mut_ptr(), count, false)
+                sys::rd_intersect8(
+                    self.scene.0.as_ptr(),
+                    packets.as_mut_ptr().cast::<sys::rd_rayhit8>(),
+                    count,
+                    false,
+                )
             };
-            for (hits, p) in hits.chunks_mut(8).zip(&packets) {
+            for (hits, p) in hits.chunks_mut(8).zip(&packets[..count]) {
+                // SAFETY: the first `count` packets were written above.
+                let p = unsafe { p.assume_init_ref() };
                 // A full packet has a fixed trip count: unrolled, no bounds checks.
                 if let Some(full) = hits.first_chunk_mut::<8>() {
                     unpack_hits(p, full);
@@ -650,23 +662,35 @@ impl Accel {
             occluded.len(),
             "occluded_batch: one flag per ray"
         );
-        let mut packets = [INACTIVE_RAY8; PACKETS_PER_CALL];
+        let mut packets = [const { MaybeUninit::<sys::rd_ray8>::uninit() }; PACKETS_PER_CALL];
         for (rays, occluded) in rays
             .chunks(BATCH_CHUNK)
             .zip(occluded.chunks_mut(BATCH_CHUNK))
         {
+            // Only the packets this chunk uses are written: the 12 KB fill of all 32 packets was
+            // libc's `memmove` in the profile (10 % of an instant-radiosity render), for shadow
+            // batches of one or two packets.
             let mut count = 0;
             for (rays, p) in rays.chunks(8).zip(packets.iter_mut()) {
-                pack_rays(rays, p);
+                p.write(pack_rays(rays));
                 count += 1;
             }
             // SAFETY: the scene is committed and live; `packets` holds at least `count`
-            // 32-byte-aligned `RTCRay8`s with every field set, which Embree reads and writes
-            // (tfar) only within [0, count).
-            unsafe { sys::rd_occluded8(self.scene.0.as_ptr(), packets.as_mut_ptr(), count, false) };
+            // 32-byte-aligned `RTCRay8`s, the first `count` written just above with every field
+            // set, which Embree reads and writes (tfar) only within [0, count).
+            unsafe {
+                sys::rd_occluded8(
+                    self.scene.0.as_ptr(),
+                    packets.as_mut_ptr().cast::<sys::rd_ray8>(),
+                    count,
+                    false,
+                )
+            };
             // Embree sets tfar = −∞ on occluded active lanes; an inactive lane keeps tfar = 0
             // and a traceable ray has tfar ≥ 0, so `tfar < 0` is exactly "occluded".
-            for (occluded, p) in occluded.chunks_mut(8).zip(&packets) {
+            for (occluded, p) in occluded.chunks_mut(8).zip(&packets[..count]) {
+                // SAFETY: the first `count` packets were written above.
+                let p = unsafe { p.assume_init_ref() };
                 for (l, o) in occluded.iter_mut().enumerate() {
                     *o = p.tfar[l] < 0.0;
                 }
@@ -698,36 +722,18 @@ fn unpack_hits(p: &sys::rd_rayhit8, hits: &mut [Option<Hit>]) {
 const PACKETS_PER_CALL: usize = 32;
 const BATCH_CHUNK: usize = 8 * PACKETS_PER_CALL;
 
-/// A packet whose lanes are all inactive (`tnear > tfar`), with finite contents and the fixed
-/// fields (time, mask, id, flags) as in [`embree_ray`].
-const INACTIVE_RAY8: sys::rd_ray8 = sys::rd_ray8 {
-    org_x: [0.0; 8],
-    org_y: [0.0; 8],
-    org_z: [0.0; 8],
-    tnear: [1.0; 8],
-    dir_x: [0.0; 8],
-    dir_y: [0.0; 8],
-    dir_z: [1.0; 8],
-    time: [0.0; 8],
-    tfar: [0.0; 8],
-    mask: [u32::MAX; 8],
-    id: [0; 8],
-    flags: [0; 8],
-};
-
-const INACTIVE_RAYHIT8: sys::rd_rayhit8 = sys::rd_rayhit8 {
-    ray: INACTIVE_RAY8,
-    hit: sys::rd_hit8 {
-        ng_x: [0.0; 8],
-        ng_y: [0.0; 8],
-        ng_z: [0.0; 8],
-        u: [0.0; 8],
-        v: [0.0; 8],
-        prim_id: [sys::RD_INVALID_ID; 8],
-        geom_id: [sys::RD_INVALID_ID; 8],
-        inst_id: [sys::RD_INVALID_ID; 8],
-        inst_prim_id: [sys::RD_INVALID_ID; 8],
-    },
+/// The hit half of a closest-hit packet before the query: no geometry, no instance, finite
+/// outputs (Embree writes them only on hits, and every lane is read back).
+const NO_HITS8: sys::rd_hit8 = sys::rd_hit8 {
+    ng_x: [0.0; 8],
+    ng_y: [0.0; 8],
+    ng_z: [0.0; 8],
+    u: [0.0; 8],
+    v: [0.0; 8],
+    prim_id: [sys::RD_INVALID_ID; 8],
+    geom_id: [sys::RD_INVALID_ID; 8],
+    inst_id: [sys::RD_INVALID_ID; 8],
+    inst_prim_id: [sys::RD_INVALID_ID; 8],
 };
 
 /// The ray an unused lane carries: inactive (`tnear > tfar`), finite.
@@ -738,56 +744,31 @@ const INACTIVE_LANE: Ray = Ray {
     t_max: 0.0,
 };
 
-/// Transposes up to 8 rays into packet `p`; lanes past `rays.len()` and untraceable rays become
-/// inactive lanes with finite contents. Branch-free in the common case: each lane is copied and
-/// checked ([`is_traceable`] on the source ray, not read back from the packet, which would stall
-/// on store forwarding), and only a packet with an untraceable ray takes the fix-up loop. The
-/// fixed fields are rewritten too (4 vector stores), so the packet does not depend on Embree
-/// leaving them alone between calls.
-#[inline]
-fn pack_rays(rays: &[Ray], p: &mut sys::rd_ray8) {
-    /// Copies the lanes; returns whether the first `n` are all traceable.
-    #[inline(always)]
-    fn transpose<'a>(rays: impl Iterator<Item = &'a Ray>, n: usize, p: &mut sys::rd_ray8) -> bool {
-        let mut all_traceable = true;
-        for (l, r) in rays.enumerate().take(8) {
-            p.org_x[l] = r.origin.x;
-            p.org_y[l] = r.origin.y;
-            p.org_z[l] = r.origin.z;
-            p.tnear[l] = r.t_min;
-            p.dir_x[l] = r.dir.x;
-            p.dir_y[l] = r.dir.y;
-            p.dir_z[l] = r.dir.z;
-            p.tfar[l] = r.t_max;
-            all_traceable &= is_traceable(r) | (l >= n);
-        }
-        all_traceable
+/// The packet of up to 8 rays; lanes past `rays.len()` and untraceable rays become inactive
+/// lanes with finite contents. Built as one value from the selected lanes (a select per lane,
+/// no branch: [`is_traceable`] is branch-free) and inlined, so it is written straight into the
+/// caller's packet slot: an out-of-line version copied a 384-byte constant and its result through
+/// `memcpy` (the profile in docs/performance.md). Every field is written, the fixed ones (time,
+/// mask, id, flags) as in [`embree_ray`], so the packet does not depend on what a buffer held.
+#[inline(always)]
+fn pack_rays(rays: &[Ray]) -> sys::rd_ray8 {
+    let lane: [&Ray; 8] = std::array::from_fn(|l| match rays.get(l) {
+        // An untraceable ray is a caller bug, asserted in debug builds, and an inactive lane here.
+        Some(r) if checked_traceable(r) => r,
+        _ => &INACTIVE_LANE,
+    });
+    sys::rd_ray8 {
+        org_x: lane.map(|r| r.origin.x),
+        org_y: lane.map(|r| r.origin.y),
+        org_z: lane.map(|r| r.origin.z),
+        tnear: lane.map(|r| r.t_min),
+        dir_x: lane.map(|r| r.dir.x),
+        dir_y: lane.map(|r| r.dir.y),
+        dir_z: lane.map(|r| r.dir.z),
+        time: [0.0; 8],
+        tfar: lane.map(|r| r.t_max),
+        mask: [u32::MAX; 8],
+        id: [0; 8],
+        flags: [0; 8],
     }
-    let all_traceable = match <&[Ray; 8]>::try_from(rays) {
-        Ok(full) => transpose(full.iter(), 8, p),
-        Err(_) => transpose(
-            rays.iter().chain(std::iter::repeat(&INACTIVE_LANE)),
-            rays.len(),
-            p,
-        ),
-    };
-    if !all_traceable {
-        // Rare (and a caller bug, asserted in debug builds): transpose again, untraceable rays
-        // replaced by inactive lanes.
-        let lanes = rays
-            .iter()
-            .map(|r| {
-                if checked_traceable(r) {
-                    r
-                } else {
-                    &INACTIVE_LANE
-                }
-            })
-            .chain(std::iter::repeat(&INACTIVE_LANE));
-        transpose(lanes, 0, p);
-    }
-    p.time = [0.0; 8];
-    p.mask = [u32::MAX; 8];
-    p.id = [0; 8];
-    p.flags = [0; 8];
 }

@@ -113,6 +113,16 @@ pub struct BsdfSample {
     pub delta: bool,
 }
 
+/// The inputs of [`Bsdf::sample`] a BSDF actually reads ([`Bsdf::sample_inputs`]); the others
+/// may be any value.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SampleInputs {
+    /// `u_lobe`, the lobe choice.
+    pub lobe: bool,
+    /// `u`, the 2-D direction within the lobe.
+    pub direction: bool,
+}
+
 /// The scattering function of a material. One variant per file of this module.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Bsdf {
@@ -257,6 +267,7 @@ impl Material {
     }
 
     /// True when the material emits light (any channel of `Ke` positive).
+    #[inline]
     pub fn is_emissive(&self) -> bool {
         self.emission.max_element() > 0.0
     }
@@ -266,6 +277,7 @@ impl Bsdf {
     /// `f_s(wo, wi)` of the non-delta lobes (zero for mirror and glass). Local directions, both
     /// pointing away from the surface. The mode is accepted for symmetry with
     /// [`Bsdf::sample`]: every non-delta lobe here is reciprocal, so both modes agree.
+    #[inline]
     pub fn eval(&self, wo: Vec3, wi: Vec3, _mode: TransportMode) -> Vec3 {
         match self {
             Bsdf::Diffuse(b) => b.eval(wo, wi),
@@ -276,6 +288,7 @@ impl Bsdf {
 
     /// Solid-angle density with which [`Bsdf::sample`] yields `wi` through its non-delta lobes,
     /// lobe selection included (zero for mirror and glass).
+    #[inline]
     pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
         match self {
             Bsdf::Diffuse(b) => b.pdf(wo, wi),
@@ -286,6 +299,7 @@ impl Bsdf {
 
     /// Draws `wi` given `wo`: `u_lobe` chooses the lobe, `u` the direction within it. `None`
     /// when the drawn direction does not exist (below the surface for reflection, grazing `wo`).
+    #[inline]
     pub fn sample(
         &self,
         wo: Vec3,
@@ -304,12 +318,27 @@ impl Bsdf {
         }
     }
 
+    /// Which random numbers [`Bsdf::sample`] reads. A caller drawing its values lazily (the path
+    /// tracer) draws only these; every value still has its own fixed sampler dimension, so the
+    /// ones left undrawn shift nothing.
+    #[inline]
+    pub fn sample_inputs(&self) -> SampleInputs {
+        let (lobe, direction) = match self {
+            Bsdf::Diffuse(_) => (false, true),
+            Bsdf::Glossy(_) => (true, true),
+            Bsdf::Mirror(_) => (false, false),
+            Bsdf::Dielectric(_) => (true, false),
+        };
+        SampleInputs { lobe, direction }
+    }
+
     /// True when some lobe is a Dirac delta (mirror, glass).
     pub fn has_delta(&self) -> bool {
         matches!(self, Bsdf::Mirror(_) | Bsdf::Dielectric(_))
     }
 
     /// True when some lobe has a density (what VPL connections and next-event estimation use).
+    #[inline]
     pub fn has_non_delta(&self) -> bool {
         matches!(self, Bsdf::Diffuse(_) | Bsdf::Glossy(_))
     }

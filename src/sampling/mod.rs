@@ -114,6 +114,12 @@ pub struct Sampler {
     strata: (u32, u32),
     /// `halton`: the film-scaled enumeration.
     halton: halton::PixelLayout,
+    /// `hash_combine(seed, CAMERA_PATHS)` and `hash_combine(seed, LIGHT_PATHS)`, hashed once
+    /// rather than per stream.
+    camera_key: u64,
+    light_key: u64,
+    /// `hash_combine(seed, CAUSTIC_PATHS)`.
+    caustic_key: u64,
 }
 
 /// Tags separating the camera and light-path key spaces.
@@ -149,6 +155,9 @@ impl Sampler {
             samples_per_pixel: None,
             strata: jittered::strata_grid(None),
             halton: halton::PixelLayout::new(resolution),
+            camera_key: hash_combine(seed, CAMERA_PATHS),
+            light_key: hash_combine(seed, LIGHT_PATHS),
+            caustic_key: hash_combine(seed, CAUSTIC_PATHS),
         }
     }
 
@@ -182,7 +191,7 @@ impl Sampler {
 
     /// Stream of pixel `(x, y)`'s sample number `index`, at dimension 0.
     pub fn pixel_sample(&self, x: u32, y: u32, index: u32) -> SampleStream {
-        let camera = hash_combine(self.seed, CAMERA_PATHS);
+        let camera = self.camera_key;
         let pixel_key = hash_combine(hash_combine(camera, x as u64), y as u64);
         let generator = match self.kind {
             SamplerKind::Random => Generator::Random(random::RandomStream::new(hash_combine(
@@ -213,19 +222,18 @@ impl Sampler {
     /// Stream of light path number `index` (VPL generation), at dimension 0: point `index` of one
     /// global sequence, scrambled independently of the camera paths.
     pub fn light_path(&self, index: u64) -> SampleStream {
-        self.global_path(LIGHT_PATHS, index)
+        self.global_path(self.light_key, index)
     }
 
     /// Stream of caustic light path number `index` (light tracing onto the film): a sequence of
     /// its own, scrambled independently of the VPL light paths, so the two budgets are
     /// independent estimates.
     pub fn caustic_path(&self, index: u64) -> SampleStream {
-        self.global_path(CAUSTIC_PATHS, index)
+        self.global_path(self.caustic_key, index)
     }
 
-    /// Point `index` of the global sequence tagged `domain`.
-    fn global_path(&self, domain: u64, index: u64) -> SampleStream {
-        let light = hash_combine(self.seed, domain);
+    /// Point `index` of the global sequence keyed `light` (the seed hashed with its domain).
+    fn global_path(&self, light: u64, index: u64) -> SampleStream {
         // 32-bit sequences: each block of 2^32 paths gets its own scramble.
         let block = hash_combine(light, index >> 32);
         let generator = match self.kind {

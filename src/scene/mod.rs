@@ -212,6 +212,7 @@ impl Scene {
     }
 
     /// Closest surface hit along `ray`.
+    #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<SurfaceHit> {
         let hit = self.accel.intersect(ray)?;
         Some(self.surface_hit(ray, hit.prim_id, hit.u, hit.v, hit.t))
@@ -219,14 +220,20 @@ impl Scene {
 
     /// Closest hits of many rays (batched through Embree where that is faster).
     pub fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<SurfaceHit>]) {
-        let mut raw = vec![None; rays.len()];
-        self.accel.intersect_batch(rays, &mut raw);
-        for ((out, h), ray) in hits.iter_mut().zip(raw).zip(rays) {
-            *out = h.map(|h| self.surface_hit(ray, h.prim_id, h.u, h.v, h.t));
+        // Embree's hits go through a stack buffer, a chunk at a time: no allocation per call.
+        const CHUNK: usize = 64;
+        let mut raw = [None; CHUNK];
+        for (rays, hits) in rays.chunks(CHUNK).zip(hits.chunks_mut(CHUNK)) {
+            let raw = &mut raw[..rays.len()];
+            self.accel.intersect_batch(rays, raw);
+            for ((out, h), ray) in hits.iter_mut().zip(raw.iter()).zip(rays) {
+                *out = h.map(|h| self.surface_hit(ray, h.prim_id, h.u, h.v, h.t));
+            }
         }
     }
 
     /// True when something lies on `ray`'s segment.
+    #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {
         self.accel.occluded(ray)
     }
@@ -236,6 +243,7 @@ impl Scene {
         self.accel.occluded_batch(rays, occluded)
     }
 
+    #[inline]
     fn surface_hit(&self, _ray: &Ray, prim: u32, u: f32, v: f32, t: f32) -> SurfaceHit {
         let tri = self.mesh.triangles[prim as usize];
         let [p0, p1, p2] = tri.map(|i| self.mesh.positions[i as usize]);
@@ -298,6 +306,7 @@ impl Scene {
     }
 
     /// Material `index`.
+    #[inline]
     pub fn material(&self, index: u32) -> &Material {
         &self.materials[index as usize]
     }
@@ -308,6 +317,7 @@ impl Scene {
     }
 
     /// The lights.
+    #[inline]
     pub fn lights(&self) -> &LightSet {
         &self.lights
     }
