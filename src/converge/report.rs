@@ -413,6 +413,9 @@ mod tests {
             rays: 16000,
             invalid_samples: 0,
             threads: 2,
+            fireflies: 0,
+            image: crate::film::Image::from_fn(1, 1, |_| glam::Vec3::ZERO),
+            mean_z: Some(0.5),
         };
         vec![
             make("path:random", 0.1, -0.5),
