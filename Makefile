@@ -5,9 +5,32 @@
 render: deps
 	cargo run --release --quiet -- render $(ARGS)
 
-# Run every test (release mode: the tests render).
+# Run every test (release mode: the tests render): the library's, then the C API's and the
+# Python module's.
 test: deps
 	cargo test --release
+	$(MAKE) --no-print-directory test-c test-python
+
+# The C API (capi/): builds libradiant.so/.a; its tests check the header is current, compile and
+# run the C test program under AddressSanitizer (bitwise against the library) and the C example.
+.PHONY: test-c test-python
+test-c: deps
+	cargo build --release -p radiant-capi
+	cargo test --release -p radiant-capi
+
+# The Python module (python/), installed as the README says into a venv under target/, where
+# pip also puts pytest and numpy; then pytest (python/tests/: bitwise against the library, the
+# example, the stubs, Ctrl-C).
+VENV := target/venv
+test-python: deps $(VENV)/.ready
+	$(VENV)/bin/pip install --quiet ./python
+	$(VENV)/bin/python -m pytest -q python/tests
+
+$(VENV)/.ready:
+	python3 -m venv $(VENV)
+	$(VENV)/bin/pip install --quiet --upgrade pip
+	$(VENV)/bin/pip install --quiet pytest numpy
+	touch $@
 
 # Ray throughput of the Embree wrapper.
 bench: deps

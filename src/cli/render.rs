@@ -88,32 +88,7 @@ const MAX_THREADS: usize = 4096;
 pub fn open_scene(arg: Option<&str>) -> Result<Scene> {
     match arg {
         None => Scene::embedded("cornell-box"),
-        Some(s) => {
-            let path = Path::new(s);
-            // Something spelled like a path goes to the loader even when missing, so the
-            // message is the loader's ("…/scene.toml: cannot read: No such file …").
-            let looks_like_path = s.contains(std::path::MAIN_SEPARATOR) || s.ends_with(".toml");
-            if path.exists() || looks_like_path {
-                // Load, then check that Embree's build fits, then build.
-                let desc = radiant::scene::load::load_scene_file(path)?;
-                radiant::limits::check_geometry_memory(&desc.mesh)?;
-                Scene::new(desc)
-            } else if radiant::scene::load::embedded_names().contains(&s) {
-                Scene::embedded(s)
-            } else {
-                Err(Error::io(
-                    path,
-                    "cannot open scene",
-                    std::io::Error::new(
-                        std::io::ErrorKind::NotFound,
-                        format!(
-                            "no such file, and no embedded scene of that name (embedded: {})",
-                            radiant::scene::load::embedded_names().join(", ")
-                        ),
-                    ),
-                ))
-            }
-        }
+        Some(s) => Scene::open(s),
     }
 }
 

@@ -1,7 +1,7 @@
 //! Scenes: what the renderer sees — geometry committed to Embree, materials, lights and camera.
 //!
-//! A [`Scene`] is built once from a [`SceneDescription`] (read from files by [`load`], or filled in
-//! by code) and is immutable afterwards, so rendering threads share it by reference. All geometry is
+//! A [`Scene`] is built once from a [`SceneDescription`] (read from files by [`load`], assembled
+//! from flat arrays by [`SceneArrays`] (what the C and Python layers use), or filled in by code) and is immutable afterwards, so rendering threads share it by reference. All geometry is
 //! one merged triangle mesh, so an Embree primitive id is directly a triangle index.
 //!
 //! Hit points are recomputed from the barycentrics rather than `origin + t·dir`: the barycentric
@@ -12,8 +12,10 @@
 //! move with it, which leaves the image unchanged): f32 precision, and so every ray offset, follows
 //! the magnitude of the coordinates, not the scene's size ([`recentring_origin`], [`Scene::origin`]).
 
+pub mod arrays;
 pub mod load;
 
+pub use arrays::{MeshArrays, SceneArrays};
 pub use load::{LoadStats, LoadedScene as SceneDescription, RenderDefaults, TriangleMesh};
 
 use crate::camera::CameraDesc;
@@ -85,6 +87,39 @@ impl Scene {
             path.to_path_buf()
         };
         Scene::new(load::load_scene_file(&file)?)
+    }
+
+    /// Opens what a user names: a scene file or folder on disk, else an embedded scene (the rule
+    /// of the command line, the C API's `radiant_scene_open` and Python's `Scene.open`). Something
+    /// spelled like a path (containing a separator, or ending in `.toml`) goes to the loader even
+    /// when missing, so the message is the loader's; geometry is checked against the available
+    /// memory before Embree builds it.
+    ///
+    /// # Errors
+    /// As [`Scene::load`], or [`Error::Io`] naming the embedded scenes when nothing matches.
+    pub fn open(path_or_name: &str) -> Result<Scene> {
+        let path = Path::new(path_or_name);
+        let looks_like_path =
+            path_or_name.contains(std::path::MAIN_SEPARATOR) || path_or_name.ends_with(".toml");
+        if path.exists() || looks_like_path {
+            let desc = load::load_scene_file(path)?;
+            crate::limits::check_geometry_memory(&desc.mesh)?;
+            Scene::new(desc)
+        } else if load::embedded_names().contains(&path_or_name) {
+            Scene::embedded(path_or_name)
+        } else {
+            Err(Error::io(
+                path,
+                "cannot open scene",
+                std::io::Error::new(
+                    std::io::ErrorKind::NotFound,
+                    format!(
+                        "no such file, and no embedded scene of that name (embedded: {})",
+                        load::embedded_names().join(", ")
+                    ),
+                ),
+            ))
+        }
     }
 
     /// The scene embedded in the binary under `name` (see [`load::embedded_names`]).

@@ -173,6 +173,14 @@ pub struct LoadStats {
     pub files_read: Vec<PathBuf>,
 }
 
+/// True when a triangle's geometric normal cannot be formed in f32: the cross product of its
+/// edges is zero (repeated vertices, collinear points) or not a normal float. Such triangles have
+/// no area; loaders skip and count them.
+pub(crate) fn is_degenerate([p0, p1, p2]: [Vec3; 3]) -> bool {
+    let n = (p1 - p0).cross(p2 - p0);
+    !(n.length_squared().is_normal() && n.normalize().is_finite())
+}
+
 /// Checks a film size.
 ///
 /// # Errors
@@ -346,10 +354,7 @@ pub(crate) fn load_with(
         for &(t, material, line) in &obj.triangles {
             let [a, b, c] = t.map(|i| i + base_vertex);
             let tri = if mirrored { [a, c, b] } else { [a, b, c] };
-            let [p0, p1, p2] = tri.map(|i| mesh.positions[i as usize]);
-            let n = (p1 - p0).cross(p2 - p0);
-            let len2 = n.length_squared();
-            if !(len2.is_normal() && n.normalize().is_finite()) {
+            if is_degenerate(tri.map(|i| mesh.positions[i as usize])) {
                 stats.degenerate_triangles += 1;
                 if stats.degenerate_examples.len() < DEGENERATE_EXAMPLES {
                     stats
