@@ -44,6 +44,11 @@ fn main() {
         // Linked by name: Debian ships no pkg-config file; TBB comes in through libembree's
         // own dependencies.
         println!("cargo:rustc-link-lib=dylib=embree{}", embree.major);
+        // For crates linking radiant statically (capi/): DEP_EMBREE_LIBRARY, DEP_EMBREE_LIB_DIR.
+        println!("cargo:library=embree{}", embree.major);
+        if let Some(lib) = &embree.lib {
+            println!("cargo:lib_dir={}", lib.display());
+        }
     }
 
     bindgen::Builder::default()

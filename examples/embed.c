@@ -34,7 +34,7 @@ int main(int argc, char **argv) {
     if (!scene) { fprintf(stderr, "radiant: %s\n", err); return 1; }
     RadiantSettings s;
     radiant_settings_default(&s);                  /* RADIANT_IR, Sobol', all cores */
-    s.passes = 16; s.width = 128; s.height = 128;
+    s.passes = 8; s.width = 64; s.height = 64;
     float *rgb = malloc(sizeof(float) * 3 * s.width * s.height);
     int passes = radiant_render(scene, &s, rgb, progress, NULL, err, sizeof err);
     radiant_scene_free(scene);

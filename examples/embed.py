@@ -12,9 +12,9 @@ import numpy as np
 import radiant
 
 scene = radiant.Scene.open("cornell-box")  # a scene.toml, a folder holding one, or an embedded name
-image = radiant.render(scene, integrator="ir", passes=16, resolution=(128, 128),
+image = radiant.render(scene, integrator="ir", passes=8, resolution=(64, 64),
                        progress=lambda passes, seconds: print(f"{passes} passes after {seconds:.2f} s"))
-print(image.shape, image.dtype, image.mean(axis=(0, 1)))  # (128, 128, 3) float32, linear RGB
+print(image.shape, image.dtype, image.mean(axis=(0, 1)))  # (64, 64, 3) float32, linear RGB
 
 # A floor under an emissive quad, from arrays: positions (N, 3), indices (T, 3), material ids (T,).
 positions = np.array([[-1, 0, -1], [1, 0, -1], [1, 0, 1], [-1, 0, 1],

@@ -68,7 +68,7 @@ typedef struct RadiantScene RadiantScene;
 typedef uint32_t RadiantMaterialKind;
 
 // A material; start from `radiant_material_default`.
-typedef struct {
+typedef struct RadiantMaterial {
   // NULL, or a NUL-terminated name for messages.
   const char *name;
   // One of the `RADIANT_MATERIAL_*` values.
@@ -87,7 +87,7 @@ typedef struct {
 } RadiantMaterial;
 
 // One triangle mesh as caller arrays; radiant copies them, so they may be freed after the call.
-typedef struct {
+typedef struct RadiantMesh {
   // `3 * vertex_count` floats: x y z per vertex.
   const float *positions;
   // Vertices in `positions` (and in `normals`, `uvs` when given).
@@ -107,7 +107,7 @@ typedef struct {
 } RadiantMesh;
 
 // An isotropic point light.
-typedef struct {
+typedef struct RadiantPointLight {
   // Position.
   float position[3];
   // Radiant intensity, W/sr per channel (≥ 0).
@@ -115,7 +115,7 @@ typedef struct {
 } RadiantPointLight;
 
 // A spot light with a smooth falloff between `falloff_start_degrees` and `cone_angle_degrees`.
-typedef struct {
+typedef struct RadiantSpotLight {
   // Position.
   float position[3];
   // Point the spot is aimed at (≠ position).
@@ -129,7 +129,7 @@ typedef struct {
 } RadiantSpotLight;
 
 // A pinhole camera.
-typedef struct {
+typedef struct RadiantCamera {
   // Eye position.
   float eye[3];
   // Point looked at.
@@ -148,7 +148,7 @@ typedef uint32_t RadiantSampler;
 
 // How to render; start from `radiant_settings_default`, which every program should call so that
 // fields added in later versions get their defaults.
-typedef struct {
+typedef struct RadiantSettings {
   // One of `RADIANT_IR` (default), `RADIANT_IR_CLAMPED`, `RADIANT_IR_UNBOUNDED`, `RADIANT_PATH`.
   RadiantIntegrator integrator;
   // One of the `RADIANT_SAMPLER_*` values (default `RADIANT_SAMPLER_SOBOL`).
@@ -223,28 +223,30 @@ const char *radiant_version(void);
 //
 // # Safety
 // `path_or_embedded_name` is a NUL-terminated UTF-8 string; `err` is NULL or `err_len` bytes.
-RadiantScene *radiant_scene_open(const char *path_or_embedded_name, char *err, size_t err_len);
+struct RadiantScene *radiant_scene_open(const char *path_or_embedded_name,
+                                        char *err,
+                                        size_t err_len);
 
 // A new, empty scene to fill with meshes, materials, lights and a camera, then commit.
 // `name` may be NULL. Returns NULL on failure.
 //
 // # Safety
 // `name` is NULL or a NUL-terminated string; `err` is NULL or `err_len` bytes.
-RadiantScene *radiant_scene_new(const char *name, char *err, size_t err_len);
+struct RadiantScene *radiant_scene_new(const char *name, char *err, size_t err_len);
 
 // Fills `m` with the defaults: a standard grey diffuse material (kd 0.8, ni 1.5, no name).
 //
 // # Safety
 // `m` is NULL (nothing happens) or points to a `RadiantMaterial`.
-void radiant_material_default(RadiantMaterial *m);
+void radiant_material_default(struct RadiantMaterial *m);
 
 // Adds a material to a scene being built; its id (0, 1, …) goes to `*id_out` (may be NULL).
 //
 // # Safety
 // `scene` is a handle from `radiant_scene_new`; `material` points to a `RadiantMaterial` whose
 // `name` is NULL or NUL-terminated; `id_out` is NULL or writable; `err` is NULL or `err_len` bytes.
-int radiant_scene_add_material(RadiantScene *scene,
-                               const RadiantMaterial *material,
+int radiant_scene_add_material(struct RadiantScene *scene,
+                               const struct RadiantMaterial *material,
                                uint32_t *id_out,
                                char *err,
                                size_t err_len);
@@ -256,15 +258,18 @@ int radiant_scene_add_material(RadiantScene *scene,
 // # Safety
 // `scene` is a handle from `radiant_scene_new`; `mesh` points to a `RadiantMesh` whose arrays
 // hold the counts it states; `err` is NULL or `err_len` bytes.
-int radiant_scene_add_mesh(RadiantScene *scene, const RadiantMesh *mesh, char *err, size_t err_len);
+int radiant_scene_add_mesh(struct RadiantScene *scene,
+                           const struct RadiantMesh *mesh,
+                           char *err,
+                           size_t err_len);
 
 // Adds a point light to a scene being built.
 //
 // # Safety
 // `scene` is a handle from `radiant_scene_new`; `light` points to a `RadiantPointLight`; `err` is
 // NULL or `err_len` bytes.
-int radiant_scene_add_point_light(RadiantScene *scene,
-                                  const RadiantPointLight *light,
+int radiant_scene_add_point_light(struct RadiantScene *scene,
+                                  const struct RadiantPointLight *light,
                                   char *err,
                                   size_t err_len);
 
@@ -273,8 +278,8 @@ int radiant_scene_add_point_light(RadiantScene *scene,
 // # Safety
 // `scene` is a handle from `radiant_scene_new`; `light` points to a `RadiantSpotLight`; `err` is
 // NULL or `err_len` bytes.
-int radiant_scene_add_spot_light(RadiantScene *scene,
-                                 const RadiantSpotLight *light,
+int radiant_scene_add_spot_light(struct RadiantScene *scene,
+                                 const struct RadiantSpotLight *light,
                                  char *err,
                                  size_t err_len);
 
@@ -283,8 +288,8 @@ int radiant_scene_add_spot_light(RadiantScene *scene,
 // # Safety
 // `scene` is a handle from `radiant_scene_new`; `camera` points to a `RadiantCamera`; `err` is
 // NULL or `err_len` bytes.
-int radiant_scene_set_camera(RadiantScene *scene,
-                             const RadiantCamera *camera,
+int radiant_scene_set_camera(struct RadiantScene *scene,
+                             const struct RadiantCamera *camera,
                              char *err,
                              size_t err_len);
 
@@ -293,7 +298,7 @@ int radiant_scene_set_camera(RadiantScene *scene,
 //
 // # Safety
 // `scene` is a handle from `radiant_scene_new`; `err` is NULL or `err_len` bytes.
-int radiant_scene_set_resolution(RadiantScene *scene,
+int radiant_scene_set_resolution(struct RadiantScene *scene,
                                  uint32_t width,
                                  uint32_t height,
                                  char *err,
@@ -305,14 +310,14 @@ int radiant_scene_set_resolution(RadiantScene *scene,
 //
 // # Safety
 // `scene` is a handle from `radiant_scene_new`; `err` is NULL or `err_len` bytes.
-int radiant_scene_commit(RadiantScene *scene, char *err, size_t err_len);
+int radiant_scene_commit(struct RadiantScene *scene, char *err, size_t err_len);
 
 // The film size a scene asks for, into `*width` and `*height`.
 //
 // # Safety
 // `scene` is a handle from this library; `width` and `height` are writable; `err` is NULL or
 // `err_len` bytes.
-int radiant_scene_resolution(const RadiantScene *scene,
+int radiant_scene_resolution(const struct RadiantScene *scene,
                              uint32_t *width,
                              uint32_t *height,
                              char *err,
@@ -323,7 +328,7 @@ int radiant_scene_resolution(const RadiantScene *scene,
 //
 // # Safety
 // `s` is NULL (nothing happens) or points to a `RadiantSettings`.
-void radiant_settings_default(RadiantSettings *s);
+void radiant_settings_default(struct RadiantSettings *s);
 
 // Renders a committed (or opened) scene into `rgb_out`: `width * height * 3` floats of linear
 // RGB, rows top to bottom, pixels left to right (the film size is the settings', or the scene's
@@ -336,8 +341,8 @@ void radiant_settings_default(RadiantSettings *s);
 // `scene` is a handle from this library, `settings` points to a `RadiantSettings`, `rgb_out` to
 // `width * height * 3` writable floats; `progress` is NULL or a function taking `user`; `err` is
 // NULL or `err_len` bytes.
-int radiant_render(const RadiantScene *scene,
-                   const RadiantSettings *settings,
+int radiant_render(const struct RadiantScene *scene,
+                   const struct RadiantSettings *settings,
                    float *rgb_out,
                    RadiantProgressFn progress,
                    void *user,
@@ -348,7 +353,7 @@ int radiant_render(const RadiantScene *scene,
 //
 // # Safety
 // `scene` is NULL or a handle from this library, not yet freed.
-void radiant_scene_free(RadiantScene *scene);
+void radiant_scene_free(struct RadiantScene *scene);
 
 #ifdef __cplusplus
 }  // extern "C"

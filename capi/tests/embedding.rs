@@ -3,8 +3,8 @@
 //! `references` renders a few small scenes with the library directly and writes, into
 //! `target/tmp/embedding/`: the images (raw little-endian f32, `NAME.f32`), `renders.txt` (one
 //! render per line: name, scene, integrator, passes, width, height, seed, threads) and the
-//! in-memory scene as flat arrays (`memory/`). `c_test_program` compiles `tests/capi_test.c` with
-//! `-Wall -Wextra -Werror -fsanitize=address` against libradiant.so and runs it on that folder:
+//! in-memory scene as flat arrays (`memory/`). `c_test_program_*` compile `tests/capi_test.c` with
+//! `-Wall -Wextra -Werror -fsanitize=address` against libradiant.so and libradiant.a and run it on that folder:
 //! it renders the same through the C API and compares bitwise. The Python tests
 //! (`python/tests/`) read the same folder, so every layer is held to the library's own output.
 //! `c_example_builds_and_runs_as_the_readme_shows` runs the README's commands for
@@ -310,33 +310,55 @@ fn references() {
     assert!(dir.join("renders.txt").is_file());
 }
 
-#[test]
-fn c_test_program() {
+/// Compiles `tests/capi_test.c` under AddressSanitizer, linked against libradiant.so or
+/// libradiant.a, and runs it on the reference folder.
+fn c_test_program(linked: &str) {
     let dir = reference_dir();
     let lib = library_dir();
+    let library = lib.join(format!("libradiant.{linked}"));
     assert!(
-        lib.join("libradiant.so").is_file(),
-        "{} has no libradiant.so: build it first with cargo build --release -p radiant-capi",
-        lib.display()
+        library.is_file(),
+        "no {}: build it first with cargo build --release -p radiant-capi",
+        library.display()
     );
-    let exe = dir.join("capi_test");
+    let exe = dir.join(format!("capi_test_{linked}"));
     let source = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/capi_test.c");
-    run(Command::new("cc")
-        .args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-pedantic"])
+    let mut cc = Command::new("cc");
+    cc.args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-pedantic"])
         .args(["-fsanitize=address", "-fno-omit-frame-pointer", "-g", "-pthread"])
         .arg("-I")
         .arg(workspace().join("capi/include"))
         .arg(&source)
-        .arg("-L")
-        .arg(&lib)
-        .arg(format!("-Wl,-rpath,{}", lib.display()))
-        .args(["-lradiant", "-o"])
-        .arg(&exe));
+        .arg("-o")
+        .arg(&exe);
+    if linked == "so" {
+        cc.arg("-L").arg(&lib).arg(format!("-Wl,-rpath,{}", lib.display())).arg("-lradiant");
+    } else {
+        // As radiant.h says: the archive, then Embree and the system libraries.
+        cc.arg(&library);
+        let embree_dir = env!("RADIANT_EMBREE_LIB_DIR");
+        if !embree_dir.is_empty() {
+            cc.arg(format!("-L{embree_dir}")).arg(format!("-Wl,-rpath,{embree_dir}"));
+        }
+        cc.arg(format!("-l{}", env!("RADIANT_EMBREE_LIBRARY")))
+            .args(["-lm", "-lpthread", "-ldl"]);
+    }
+    run(&mut cc);
     let text = run(Command::new(&exe)
         .arg(dir)
         .env("ASAN_OPTIONS", "detect_leaks=1:abort_on_error=0"));
     println!("{text}");
     assert!(text.contains("all C API checks passed"), "{text}");
+}
+
+#[test]
+fn c_test_program_with_the_shared_library() {
+    c_test_program("so");
+}
+
+#[test]
+fn c_test_program_with_the_static_library() {
+    c_test_program("a");
 }
 
 /// The fenced block of `language` after `heading` in README.md.
@@ -350,8 +372,10 @@ fn readme_block(heading: &str, language: &str) -> String {
 
 #[test]
 fn c_example_builds_and_runs_as_the_readme_shows() {
-    let example = std::fs::read_to_string(workspace().join("examples/embed.c")).unwrap();
-    let snippet = readme_block("## C API", "c");
+    // Line by line, indentation aside: the README shows main's body without its indent.
+    let trimmed = |s: &str| s.lines().map(str::trim).collect::<Vec<_>>().join("\n");
+    let example = trimmed(&std::fs::read_to_string(workspace().join("examples/embed.c")).unwrap());
+    let snippet = trimmed(&readme_block("## C API", "c"));
     assert!(
         example.contains(&snippet),
         "the README's C example is not a part of examples/embed.c:\n{snippet}"
@@ -365,11 +389,11 @@ fn c_example_builds_and_runs_as_the_readme_shows() {
         println!("$ {line}\n{text}");
         ran += 1;
         if line.starts_with("target/embed-c") {
-            assert!(text.contains("16 passes, mean"), "{text}");
+            assert!(text.contains("8 passes, mean"), "{text}");
         }
     }
     assert_eq!(ran, 2, "expected a cc line and a run line in:\n{commands}");
     let pfm = std::fs::read(workspace().join("target/embed-c.pfm")).unwrap();
-    let header = b"PF\n128 128\n-1.0\n";
-    assert!(pfm.starts_with(header) && pfm.len() == header.len() + 128 * 128 * 12);
+    let header = b"PF\n64 64\n-1.0\n";
+    assert!(pfm.starts_with(header) && pfm.len() == header.len() + 64 * 64 * 12);
 }

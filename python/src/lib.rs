@@ -16,7 +16,7 @@
 //! Array conversions (any array-like; floats to float32, integers checked to fit uint32) happen
 //! here, so Python code may pass float64 arrays or lists; positions of shape (N, 3) or (3N,).
 
-use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
 use pyo3::exceptions::{PyException, PyTypeError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -213,7 +213,7 @@ fn floats(py: Python<'_>, a: &Bound<'_, PyAny>) -> PyResult<Vec<f32>> {
 
 /// `a` as uint32 values, flattened; integers only, each in [0, 2^32), else an error naming
 /// `name` and the index.
-fn indices(py: Python<'_>, name: &str, a: &Bound<'_, PyAny>) -> PyResult<Vec<u32>> {
+fn integers(py: Python<'_>, name: &str, a: &Bound<'_, PyAny>) -> PyResult<Vec<u32>> {
     let np = py.import("numpy")?;
     let flat = np.call_method1("asarray", (a,))?.call_method1("reshape", (-1,))?;
     let kind: String = flat.getattr("dtype")?.getattr("kind")?.extract()?;
@@ -310,8 +310,8 @@ impl Scene {
         .map_err(error)?;
         b.set_resolution(resolution.0, resolution.1).map_err(error)?;
         let positions = floats(py, positions)?;
-        let triangle_indices = indices(py, "indices", indices)?;
-        let material_ids = self::indices(py, "material_ids", material_ids)?;
+        let triangle_indices = integers(py, "indices", indices)?;
+        let material_ids = integers(py, "material_ids", material_ids)?;
         let normals = normals.map(|n| floats(py, n)).transpose()?;
         let uvs = uvs.map(|u| floats(py, u)).transpose()?;
         b.add_mesh(&MeshArrays {

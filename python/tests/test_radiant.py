@@ -190,14 +190,16 @@ def test_errors_are_radiant_errors_with_the_librarys_message(scenes):
 
 
 def stub_signatures():
-    """{name: parameter names} of the functions and methods in _radiant.pyi."""
+    """{name: parameter list or None} of _radiant.pyi: functions, methods (Class.name; a class's
+    __init__ as Class) and attributes (None). Keyword-only parameters are marked with a "*"."""
     tree = ast.parse((pathlib.Path(radiant.__file__).parent / "_radiant.pyi").read_text())
-    out = {}
 
     def params(f):
         a = f.args
-        return [x.arg for x in a.posonlyargs + a.args + a.kwonlyargs if x.arg != "self"]
+        names = [x.arg for x in a.posonlyargs + a.args if x.arg != "self"]
+        return names + (["*"] if a.kwonlyargs else []) + [x.arg for x in a.kwonlyargs]
 
+    out = {}
     for node in tree.body:
         if isinstance(node, ast.FunctionDef):
             out[node.name] = params(node)
@@ -205,7 +207,9 @@ def stub_signatures():
             out[node.name] = None
             for item in node.body:
                 if isinstance(item, ast.FunctionDef):
-                    out[f"{node.name}.{item.name}"] = params(item)
+                    prop = any(isinstance(d, ast.Name) and d.id == "property" for d in item.decorator_list)
+                    key = node.name if item.name == "__init__" else f"{node.name}.{item.name}"
+                    out[key] = None if prop else params(item)
                 elif isinstance(item, ast.AnnAssign):
                     out[f"{node.name}.{item.target.id}"] = None
         elif isinstance(node, ast.AnnAssign):
@@ -213,30 +217,39 @@ def stub_signatures():
     return out
 
 
+def signature(obj):
+    names = []
+    for p in inspect.signature(obj).parameters.values():
+        if p.kind == p.KEYWORD_ONLY and "*" not in names:
+            names.append("*")
+        names.append(p.name)
+    return names
+
+
 def test_type_stubs_name_what_the_module_defines():
     from radiant import _radiant
 
     stubs = stub_signatures()
     public = {n for n in dir(_radiant) if not n.startswith("_")} | {"__version__"}
-    assert public == {n for n in stubs if "." not in n and n != "Vec3"}
-    for name, expected in stubs.items():
-        obj = _radiant
-        for part in name.split("."):
-            obj = getattr(obj, part if part != "__init__" else "__new__", None) if obj is not None else None
+    assert public == {n.split(".")[0] for n in stubs} - {"Vec3"}
+    examples = {
+        "Material": _radiant.Material(),
+        "Camera": _radiant.Camera((0, 0, 1), (0, 0, 0)),
+        "PointLight": _radiant.PointLight((0, 0, 0), (1, 1, 1)),
+        "SpotLight": _radiant.SpotLight((0, 1, 0), (0, 0, 0), (1, 1, 1), 30),
+        "Scene": _radiant.Scene.open("cornell-box"),
+    }
+    for name, params in stubs.items():
         if name == "Vec3":
             continue
-        assert obj is not None or name.endswith("__init__"), f"{name} is in the stubs, not in the module"
-        if expected is None or obj is None:
-            continue
-        try:
-            actual = [p for p in inspect.signature(obj).parameters if p not in ("self", "cls", "args", "kwargs")]
-        except (ValueError, TypeError):
-            continue
-        assert actual == expected, f"{name}: module has {actual}, stubs have {expected}"
-    for cls in ["Material", "Camera", "PointLight", "SpotLight"]:
-        init = stubs[f"{cls}.__init__"]
-        obj = getattr(_radiant, cls)(*([(1.0, 2.0, 3.0)] * (2 if cls != "SpotLight" else 3)), *([30.0] if cls == "SpotLight" else [])) if cls != "Material" else _radiant.Material()
-        assert all(hasattr(obj, p) for p in init), f"{cls}: attributes {init}"
+        owner, _, member = name.partition(".")
+        obj = getattr(_radiant, owner)
+        if member:
+            instance = examples[owner]
+            assert hasattr(instance, member), f"{name} is in the stubs, not in the module"
+            obj = getattr(obj, member)
+        if params is not None:
+            assert signature(obj) == params, f"{name}: the module has {signature(obj)}, the stubs {params}"
 
 
 def code_block(readme: str, heading: str, language: str) -> str:
@@ -257,5 +270,5 @@ def test_the_readme_example_is_examples_embed_py_and_runs(tmp_path):
     )
     assert out.returncode == 0, out.stdout + out.stderr
     image = np.load(tmp_path / "embed.npy")
-    assert image.shape == (128, 128, 3) and image.mean() > 0
+    assert image.shape == (64, 64, 3) and image.mean() > 0
     assert "passes" in out.stdout
