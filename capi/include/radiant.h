@@ -4,8 +4,9 @@
  * Use: open a scene (radiant_scene_open) or build one (radiant_scene_new, radiant_scene_add_*,
  * radiant_scene_set_camera, radiant_scene_commit), fill a RadiantSettings with
  * radiant_settings_default and change what you need, radiant_render into a float buffer of
- * width * height * 3, radiant_scene_free. Link with -lradiant (libradiant.so or libradiant.a;
- * the static library also needs -lembree3 -lm -lpthread -ldl -lstdc++).
+ * width * height * 3, radiant_scene_free. Link with -lradiant (libradiant.so), or with
+ * libradiant.a followed by the Embree library and the system's: -lembree3 (-lembree4 with
+ * Embree 4) -lm -lpthread -ldl.
  *
  * Errors: every call that can fail returns RADIANT_OK (0) or a negative RADIANT_ERROR_* status
  * (radiant_render returns the passes rendered on success; the two radiant_scene_* constructors
