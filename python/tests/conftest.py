@@ -1,5 +1,6 @@
 """Fixtures: the reference renders of the Rust library (written by capi/tests/embedding.rs)."""
 
+import json
 import os
 import pathlib
 import subprocess
@@ -10,10 +11,24 @@ import pytest
 REPO = pathlib.Path(__file__).resolve().parents[2]
 
 
+def target_directory() -> pathlib.Path:
+    """Cargo's target folder (CARGO_TARGET_DIR or the workspace's target/)."""
+    out = subprocess.run(
+        ["cargo", "metadata", "--format-version", "1", "--no-deps"],
+        cwd=REPO,
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    return pathlib.Path(json.loads(out.stdout)["target_directory"])
+
+
 @pytest.fixture(scope="session")
 def references() -> pathlib.Path:
-    """The folder of reference renders; written by the Rust test when missing."""
-    folder = pathlib.Path(os.environ.get("RADIANT_REFERENCES", REPO / "target/tmp/embedding"))
+    """The folder of reference renders (RADIANT_REFERENCES, else where the Rust test writes it:
+    the target folder's tmp/embedding/); written by the Rust test when missing."""
+    folder = os.environ.get("RADIANT_REFERENCES")
+    folder = pathlib.Path(folder) if folder else target_directory() / "tmp/embedding"
     if not (folder / "renders.txt").is_file():
         subprocess.run(
             ["cargo", "test", "--release", "-p", "radiant-capi", "--test", "embedding", "references"],
