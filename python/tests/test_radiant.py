@@ -115,7 +115,10 @@ def test_an_exception_in_progress_stops_the_render_and_is_raised(scenes):
 
 def test_ctrl_c_cancels_with_keyboard_interrupt(scenes):
     # The signal arrives while the render runs without the GIL; the observer polls
-    # PyErr_CheckSignals between batches. `seconds` bounds the test should that fail.
+    # PyErr_CheckSignals between batches. `seconds` bounds the test should that fail. Python's
+    # own SIGINT handler is installed for the test: a shell starts background jobs with SIGINT
+    # ignored, and Python then leaves it ignored.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
     timer.start()
     try:
@@ -123,6 +126,7 @@ def test_ctrl_c_cancels_with_keyboard_interrupt(scenes):
             radiant.render(scenes["cornell-box"], passes=10**6, seconds=120, resolution=(32, 32))
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     # The scene is intact afterwards.
     assert radiant.render(scenes["cornell-box"], passes=1, resolution=(4, 4)).shape == (4, 4, 3)
 
