@@ -340,7 +340,9 @@ fn c_test_program(linked: &str) {
         if !embree_dir.is_empty() {
             cc.arg(format!("-L{embree_dir}")).arg(format!("-Wl,-rpath,{embree_dir}"));
         }
-        cc.arg(format!("-l{}", env!("RADIANT_EMBREE_LIBRARY")))
+        let embree = env!("RADIANT_EMBREE_LIBRARY");
+        assert!(!embree.is_empty(), "radiant's build script named no Embree library");
+        cc.arg(format!("-l{embree}"))
             .args(["-lm", "-lpthread", "-ldl"]);
     }
     run(&mut cc);
