@@ -15,6 +15,11 @@
 //! uninterrupted run gives. [`checkpoint_settings`] lists what must match for that to hold. A
 //! resumed time-limited render gets its time budget afresh.
 //!
+//! Pass ranges: `pass_range` renders exactly passes `A .. B−1` of the render's sequences (a part
+//! of a split render, [`crate::film::merge_parts`]); `A` must be a multiple of
+//! [`crate::film::PASS_BLOCK`]. Batches never cross a block boundary, so the film's reduction
+//! order is that of the pass indices alone (see [`crate::film`]).
+//!
 //! Memory: before the film is allocated, [`crate::limits::check_render_memory`] refuses renders
 //! whose film, output and per-pass data would not fit (a resumed film is already allocated).
 
@@ -45,6 +50,7 @@ pub use fireflies::{luminance, FIREFLY_STOPS};
 /// | `threads`     | worker threads                                                   | all cores          |
 /// | `max_depth`   | cap on path vertices (biased, for debugging)                     | none (roulette)    |
 /// | `resume`      | film to continue from (a checkpoint's), starting at its pass count | none (empty film) |
+/// | `pass_range`  | render exactly passes `A..B` (`spp`: the whole render's total, optional) | all passes |
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct RenderSettings {
     /// Estimator.
@@ -67,6 +73,9 @@ pub struct RenderSettings {
     pub ir: IrSettings,
     /// Starting state: the film of an interrupted render with the same settings.
     pub resume: Option<Film>,
+    /// Render only passes `start .. end` (start a multiple of [`crate::film::PASS_BLOCK`]); `spp`
+    /// is then the total of the whole render (needed by stratifying samplers), or `None`.
+    pub pass_range: Option<std::ops::Range<u64>>,
 }
 
 /// Most passes the render loop prepares and renders in one batch.
@@ -90,10 +99,20 @@ pub fn checkpoint_settings(scene: &Scene, settings: &RenderSettings) -> Vec<(Str
             .chain(std::iter::once(m))
             .for_each(|i| bytes.extend_from_slice(&i.to_le_bytes()));
     }
-    let spp = match planned_passes(scene, settings) {
-        Some(n) => n.to_string(),
-        None => "time-limited".to_string(),
+    let spp = match (&settings.pass_range, planned_passes(scene, settings)) {
+        (Some(_), _) => settings
+            .spp
+            .map_or("unspecified".to_string(), |n| n.to_string()),
+        (None, Some(n)) => n.to_string(),
+        (None, None) => "time-limited".to_string(),
     };
+    // Materials, lights and camera as text (Rust's float formatting round-trips exactly).
+    let content = format!(
+        "{:?}{:?}{:?}",
+        scene.camera(),
+        scene.materials(),
+        scene.lights()
+    );
     [
         ("radiant", env!("CARGO_PKG_VERSION").to_string()),
         ("scene", scene.name().to_string()),
@@ -104,6 +123,13 @@ pub fn checkpoint_settings(scene: &Scene, settings: &RenderSettings) -> Vec<(Str
                 "{} triangles, fingerprint {:016x}",
                 mesh.triangles.len(),
                 crate::film::checkpoint_fingerprint(&bytes)
+            ),
+        ),
+        (
+            "scene content",
+            format!(
+                "fingerprint {:016x}",
+                crate::film::checkpoint_fingerprint(content.as_bytes())
             ),
         ),
         ("integrator", settings.integrator.name().to_string()),
@@ -124,8 +150,12 @@ pub fn checkpoint_settings(scene: &Scene, settings: &RenderSettings) -> Vec<(Str
     .collect()
 }
 
-/// Passes a render plans: `spp`, else none when time-limited, else the scene's or the default.
+/// Passes a render plans: `spp`, else none when time-limited, else the scene's or the default;
+/// with a pass range, the range's end.
 fn planned_passes(scene: &Scene, settings: &RenderSettings) -> Option<u64> {
+    if let Some(r) = &settings.pass_range {
+        return Some(r.end);
+    }
     match (settings.spp, settings.time_limit) {
         (Some(n), _) => Some(n as u64),
         (None, Some(_)) => None,
@@ -237,6 +267,7 @@ pub fn render(
             return Err(Error::Settings("time limit must be positive".into()));
         }
     }
+    let start = check_pass_range(settings)?;
     let threads = match settings.threads {
         Some(0) => return Err(Error::Settings("threads must be at least 1".into())),
         Some(n) => n,
@@ -263,7 +294,7 @@ pub fn render(
                 height,
                 MAX_BATCH_PASSES,
             )?;
-            Film::new(width, height)
+            Film::starting_at(width, height, start)?
         }
         Some(f) => {
             if (f.width(), f.height()) != (width, height) {
@@ -273,22 +304,34 @@ pub fn render(
                     f.height()
                 )));
             }
-            if let Some(p) = planned.filter(|&p| f.passes() > p) {
+            if let Some(p) = planned.filter(|&p| f.next_pass() > p) {
                 return Err(Error::Settings(format!(
                     "cannot resume a film of {} passes in a render of {p}",
-                    f.passes()
+                    f.next_pass()
+                )));
+            }
+            let held = f.pass_ranges();
+            if !((held.is_empty() && f.next_pass() == start) || held == [start..f.next_pass()]) {
+                return Err(Error::Settings(format!(
+                    "cannot resume a film of passes {} in a render that starts at pass {start}",
+                    crate::film::format_ranges(&held)
                 )));
             }
             f.clone()
         }
     };
-    let resumed_passes = film.passes();
+    let resumed_at = film.next_pass();
     let integrator = Integrator::new(settings.integrator, settings.max_depth, &settings.ir, scene)?;
     let per_pass = integrator.samples_per_pass() as u64;
     // Stratifying kinds (jittered) need the sample count; 0 = unknown (time-limited renders).
+    // A part's sequences are those of the whole render: its total, not its range's end.
+    let total = match settings.pass_range {
+        Some(_) => settings.spp.map(u64::from),
+        None => planned,
+    };
     let sampler = Sampler::new(settings.sampler, settings.seed, (width, height))
         .with_samples_per_pixel(
-            planned
+            total
                 .map(|p| (p * per_pass).min(u32::MAX as u64) as u32)
                 .unwrap_or(0),
         );
@@ -306,21 +349,25 @@ pub fn render(
     let mut residual_rays = vec![0u64; width as usize * height as usize];
     let mut rays = RayCounts::default();
     let (mut fireflies, mut max_pass_fireflies) = (0u64, 0u64);
-    let start = Instant::now();
+    let clock = Instant::now();
     let mut batch: u64 = 1;
     let mut cancelled = false;
     loop {
-        let done = film.passes();
+        let done = film.next_pass();
         let remaining = planned.map(|p| p.saturating_sub(done)).unwrap_or(u64::MAX);
         if remaining == 0 {
             break;
         }
-        let elapsed = start.elapsed();
-        let count = batch.min(remaining).min(max_batch);
+        let elapsed = clock.elapsed();
+        // A batch never crosses a block boundary of the film's reduction tree.
+        let count = batch
+            .min(remaining)
+            .min(max_batch)
+            .min(film.passes_to_block_end());
         if let Some(limit) = settings.time_limit {
             // Stop before a batch that would overrun the budget, at the measured time per pass
             // (of this run: resumed passes took no time here).
-            let run = done - resumed_passes;
+            let run = done - resumed_at;
             let seconds_per_pass = if run > 0 {
                 elapsed.as_secs_f64() / run as f64
             } else {
@@ -354,15 +401,16 @@ pub fn render(
         max_pass_fireflies = pass_fireflies
             .into_iter()
             .fold(max_pass_fireflies, u64::max);
-        film.finish_passes(count);
+        // The pass means belong to the open block: recorded before finish_passes closes it.
         let pixels = (width as f64) * (height as f64);
         for sum in pass_sums {
             film.record_pass_mean(sum / pixels);
         }
+        film.finish_passes(count);
         let progress = Progress {
             passes: film.passes(),
-            planned,
-            elapsed: start.elapsed(),
+            planned: planned.map(|p| p - start),
+            elapsed: clock.elapsed(),
             time_limit: settings.time_limit,
         };
         observer.progress(&progress);
@@ -371,7 +419,7 @@ pub fn render(
         let took = batch_start.elapsed().as_secs_f64().max(1e-6);
         batch = ((0.25 * count as f64 / took) as u64).clamp(1, max_batch);
     }
-    let seconds = start.elapsed().as_secs_f64();
+    let seconds = clock.elapsed().as_secs_f64();
     let metadata = ImageMetadata {
         integrator: integrator.kind().name().to_string(),
         sampler: settings.sampler.name().to_string(),
@@ -400,6 +448,37 @@ pub fn render(
         metadata,
         residual_rays,
     })
+}
+
+/// The first pass of the render (0, or the start of `pass_range`), after checking the range.
+fn check_pass_range(settings: &RenderSettings) -> Result<u64> {
+    let Some(r) = &settings.pass_range else {
+        return Ok(0);
+    };
+    if r.start >= r.end {
+        return Err(Error::Settings(format!(
+            "pass range {}..{} is empty",
+            r.start, r.end
+        )));
+    }
+    if settings.time_limit.is_some() {
+        return Err(Error::Settings(
+            "a pass range renders exactly its passes: it cannot have a time limit".into(),
+        ));
+    }
+    if let Some(total) = settings.spp.filter(|&n| r.end > u64::from(n)) {
+        return Err(Error::Settings(format!(
+            "pass range {}..{} ends after the render's {total} passes",
+            r.start, r.end
+        )));
+    }
+    if settings.spp.is_none() && settings.sampler == SamplerKind::Jittered {
+        return Err(Error::Settings(
+            "the jittered sampler stratifies over the render's total sample count: give the total (--spp) with a pass range".into(),
+        ));
+    }
+    Film::starting_at(1, 1, r.start)?;
+    Ok(r.start)
 }
 
 /// Adds passes `first .. first + count` to every pixel; returns the rays traced, each pass's

@@ -22,6 +22,8 @@ pub enum Command {
     Reference(super::reference::ReferenceArgs),
     /// Error against render time for several methods: CSV, log-log plots and a summary.
     Converge(super::converge::ConvergeArgs),
+    /// Join the partial films of a split render (render --partial) into its EXR + PNG.
+    Merge(super::merge::MergeArgs),
 }
 
 /// Progress display.

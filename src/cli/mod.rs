@@ -3,6 +3,7 @@
 mod args;
 mod converge;
 mod figures;
+mod merge;
 mod progress;
 mod reference;
 mod render;
@@ -20,6 +21,7 @@ pub fn run() -> Result<ExitCode> {
         Command::Figures(args) => figures::figures_command(args),
         Command::Reference(args) => reference::reference_command(args),
         Command::Converge(args) => converge::converge_command(args),
+        Command::Merge(args) => merge::merge_command(args),
         Command::Scenes => {
             for name in radiant::scene::load::embedded_names() {
                 println!("{name}");

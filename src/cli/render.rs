@@ -6,14 +6,20 @@
 //! SIGINT/SIGTERM stop the render at the next batch boundary (a pass boundary); the image so far
 //! is written with its true sample count and the exit status is 128 + signal (130, 143). A second
 //! signal exits at once with that status.
+//!
+//! Split renders: `--pass-range A..B` (or `--share I/K` of `--spp` passes) renders only those
+//! passes, and `--partial FILE` writes the film for `radiant merge` (an image only with `-o`). The
+//! part file is written only when the range is complete; an interrupted part leaves its
+//! checkpoint, from which `--resume` finishes it.
 
 use super::args::ProgressMode;
 use super::progress;
 use clap::Args;
-use radiant::film::{write_exr, write_png_preview, Checkpoint, Film};
+use radiant::film::{write_exr, write_png_preview, Checkpoint, Film, SECONDS_KEY};
 use radiant::render::{checkpoint_settings, render, Progress, RenderObserver, RenderSettings};
 use radiant::scene::Scene;
 use radiant::{Error, Result};
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -79,6 +85,19 @@ pub struct RenderArgs {
     /// uninterrupted render bitwise.
     #[arg(long, value_name = "FILE")]
     pub resume: Option<PathBuf>,
+    /// Render only passes A..B-1 of the render's sequences (A a multiple of the pass block, 16);
+    /// --spp is then the whole render's total. For split renders: see --partial, `radiant merge`.
+    #[arg(long, value_name = "A..B", value_parser = parse_pass_range, conflicts_with_all = ["time", "share"])]
+    pub pass_range: Option<Range<u64>>,
+    /// Render share I (from 0) of K of the --spp passes, split in whole blocks: array task I of K
+    /// (e.g. --share "$SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT" with --array=0-(K-1)).
+    #[arg(long, value_name = "I/K", value_parser = parse_share, requires = "spp", conflicts_with = "time")]
+    pub share: Option<(u64, u64)>,
+    /// Write the film of the rendered passes (sums, pass range, the render's identity) here, for
+    /// `radiant merge`; written only when every pass of the range is done. No image is written
+    /// then unless -o is given.
+    #[arg(long, value_name = "FILE")]
+    pub partial: Option<PathBuf>,
 }
 
 /// Most worker threads accepted (more is a typo, and would fail in thread creation).
@@ -120,21 +139,17 @@ pub fn open_scene(arg: Option<&str>) -> Result<Scene> {
 pub fn render_command(args: RenderArgs) -> Result<ExitCode> {
     let scene = open_scene(args.scene.as_deref())?;
     let mut settings = settings_from(&args, &scene)?;
-    let output = args
-        .output
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("{}.exr", scene.name())));
-    if output.extension().and_then(|e| e.to_str()) != Some("exr") {
-        return Err(Error::Settings(format!(
-            "output {} must end in .exr",
-            output.display()
-        )));
+    // A part writes its film; an image only when asked for.
+    let output = match (&args.output, &args.partial) {
+        (Some(o), _) => Some(o.clone()),
+        (None, Some(_)) => None,
+        (None, None) => Some(PathBuf::from(format!("{}.exr", scene.name()))),
+    };
+    if let Some(output) = &output {
+        check_image_path(output)?;
     }
-    let preview = output.with_extension("png");
-    check_writable(&output)?;
-    check_writable(&preview)?;
-    if let Some(c) = &args.checkpoint {
-        check_writable(c)?;
+    for path in [&args.checkpoint, &args.partial].into_iter().flatten() {
+        check_writable(path)?;
     }
     let interval = args.checkpoint_interval;
     if !(interval.is_finite() && (0.0..1e9).contains(&interval)) {
@@ -165,9 +180,27 @@ pub fn render_command(args: RenderArgs) -> Result<ExitCode> {
         Checkpoint::save(path, &identity, &result.film)?;
     }
 
-    let image = result.film.mean();
-    write_exr(&output, &image, &result.metadata)?;
-    write_png_preview(&preview, &image)?;
+    // A part is written only when its range is done (a cancelled render stopped before it).
+    let interrupted = result.stats.cancelled;
+    if let (Some(path), false) = (&args.partial, interrupted) {
+        let requested = settings
+            .pass_range
+            .clone()
+            .unwrap_or(0..result.film.next_pass());
+        let info = [
+            (SECONDS_KEY.to_string(), result.stats.seconds.to_string()),
+            (
+                "pass range".to_string(),
+                format!("{}..{}", requested.start, requested.end),
+            ),
+        ];
+        Checkpoint::save_with_info(path, &identity, &info, &result.film)?;
+    }
+    if let Some(output) = &output {
+        let image = result.film.mean();
+        write_exr(output, &image, &result.metadata)?;
+        write_png_preview(&output.with_extension("png"), &image)?;
+    }
     if let Some(path) = &args.residual_map {
         // Every camera vertex traces one short residual ray per sample; the map shows the excess
         // over that floor (the median pixel), where the recursion in corners and creases spends
@@ -240,7 +273,24 @@ pub fn render_command(args: RenderArgs) -> Result<ExitCode> {
             s.rays.invalid_samples, s.rays.capped_paths
         );
     }
-    eprintln!("  wrote {} and {}", output.display(), preview.display());
+    if let Some(output) = &output {
+        eprintln!(
+            "  wrote {} and {}",
+            output.display(),
+            output.with_extension("png").display()
+        );
+    }
+    if let Some(path) = &args.partial {
+        let ranges = radiant::film::format_ranges(&result.film.pass_ranges());
+        if interrupted {
+            eprintln!(
+                "  part {} not written: interrupted with passes {ranges} done (finish it with --resume CHECKPOINT)",
+                path.display()
+            );
+        } else {
+            eprintln!("  wrote part {} (passes {ranges})", path.display());
+        }
+    }
     if let Some(path) = &args.checkpoint {
         eprintln!("  checkpoint {} holds {} passes", path.display(), s.passes);
     }
@@ -312,9 +362,21 @@ fn signal_name(sig: usize) -> &'static str {
     }
 }
 
+/// Checks an output image path: it ends in `.exr`, and it and its PNG preview can be written.
+pub(super) fn check_image_path(output: &Path) -> Result<()> {
+    if output.extension().and_then(|e| e.to_str()) != Some("exr") {
+        return Err(Error::Settings(format!(
+            "output {} must end in .exr",
+            output.display()
+        )));
+    }
+    check_writable(output)?;
+    check_writable(&output.with_extension("png"))
+}
+
 /// Checks, before rendering, that `path` can be written: its folder exists and is a folder,
 /// `path` is not a folder, and a probe file can be created (and is removed) in the folder.
-fn check_writable(path: &Path) -> Result<()> {
+pub(super) fn check_writable(path: &Path) -> Result<()> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
@@ -415,7 +477,48 @@ pub fn settings_from(args: &RenderArgs, scene: &Scene) -> Result<RenderSettings>
             samples_per_pass: args.samples_per_pass,
         },
         resume: None,
+        pass_range: match (&args.pass_range, args.share, args.spp) {
+            (Some(r), _, _) => Some(r.clone()),
+            (None, Some((i, k)), Some(total)) => {
+                Some(radiant::film::block_aligned_share(total.into(), i, k)?)
+            }
+            _ => None,
+        },
     })
+}
+
+/// `A..B` with A < B.
+fn parse_pass_range(s: &str) -> Result<Range<u64>, String> {
+    let (a, b) = s
+        .split_once("..")
+        .ok_or_else(|| format!("\"{s}\": expected A..B, e.g. 0..64 (passes A to B-1)"))?;
+    let num = |t: &str, what: &str| {
+        t.trim()
+            .parse::<u64>()
+            .map_err(|_| format!("\"{s}\": {what} \"{t}\" is not a whole number"))
+    };
+    let (a, b) = (num(a, "start")?, num(b, "end")?);
+    if a >= b {
+        return Err(format!("\"{s}\": the range is empty (expected A < B)"));
+    }
+    Ok(a..b)
+}
+
+/// `I/K` with I < K.
+fn parse_share(s: &str) -> Result<(u64, u64), String> {
+    let (i, k) = s
+        .split_once('/')
+        .ok_or_else(|| format!("\"{s}\": expected I/K, e.g. 0/4 (share I of K, from 0)"))?;
+    let num = |t: &str| {
+        t.trim()
+            .parse::<u64>()
+            .map_err(|_| format!("\"{s}\": \"{t}\" is not a whole number"))
+    };
+    let (i, k) = (num(i)?, num(k)?);
+    if i >= k {
+        return Err(format!("\"{s}\": expected I from 0 to K-1"));
+    }
+    Ok((i, k))
 }
 
 pub fn parse_resolution(s: &str) -> Result<(u32, u32), String> {

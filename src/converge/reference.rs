@@ -323,6 +323,7 @@ pub fn render_reference(
             max_depth: None,
             ir: Default::default(),
             resume: None,
+            pass_range: None,
         };
         let out = render(scene, &settings, observer)?;
         if out.stats.passes != passes {

@@ -314,6 +314,7 @@ pub fn run_method(
         max_depth: None,
         ir: Default::default(),
         resume: None,
+        pass_range: None,
     };
     let checkpoints = checkpoint_times(budget, settings.checkpoints);
     let mut observer = SnapshotObserver::new(display, target, mask, checkpoints);

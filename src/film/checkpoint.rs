@@ -1,24 +1,35 @@
-//! Checkpoints: the accumulation state of a render on disk, bit-exact, so that a killed render
-//! resumes and ends with the image an uninterrupted run gives.
+//! Checkpoints and partial films: the accumulation state of a render on disk, bit-exact, so that a
+//! killed render resumes and ends with the image an uninterrupted run gives, and the parts of a
+//! split render merge into the image one process gives.
 //!
-//! A film is a sum over passes and a pass is defined by its index alone, so the state of a render
-//! after `K` passes is the film (width, height, `K`, per-pixel Σ I_k and Σ I_k² in f64) plus what
-//! identifies the render (scene, integrator, sampler, seed, …). Resuming adds passes `K, K+1, …`
-//! to the stored sums in the same order an uninterrupted run would, so the result is bitwise equal.
+//! A film is a sum over passes reduced in a fixed block tree ([`super`]'s module doc) and a pass
+//! is defined by its index alone, so the state of a render is the film (width, height, the index
+//! of its next pass, and its tree nodes: each a pass range with per-pixel Σ I_k and Σ I_k² in f64
+//! and the sums of the pass means) plus what identifies the render (scene, integrator, sampler,
+//! seed, …). Resuming adds passes `K, K+1, …` into the same open block an uninterrupted run would,
+//! so the result is bitwise equal. A partial film (`radiant render --partial`) is the same file.
 //!
-//! # Format (version 1, little-endian)
+//! # Format (version 3, little-endian)
 //! ```text
 //! magic    8 bytes  "RDNTCKPT"
-//! version  u32      1
-//! count    u32      number of settings pairs
+//! version  u32      3
+//! count    u32      number of settings pairs (the identity, compared on resume and merge)
+//! count ×  (u32 length, UTF-8 key) (u32 length, UTF-8 value)
+//! count    u32      number of info pairs (not compared: seconds, requested range, …)
 //! count ×  (u32 length, UTF-8 key) (u32 length, UTF-8 value)
 //! width    u32
 //! height   u32
-//! passes   u64
-//! sum      width·height × 3 f64 (r, g, b per pixel, row-major)
-//! sum_sq   width·height × 3 f64
+//! next     u64      index of the film's next pass
+//! nodes    u32      number of tree nodes
+//! nodes ×  first u64, passes u64,
+//!          Σ m_k, Σ m_k²   2 × 3 f64 (sums of the pass images' means)
+//!          sum      width·height × 3 f64 (r, g, b per pixel, row-major)
+//!          sum_sq   width·height × 3 f64
 //! check    u64      FNV-1a 64 of every byte before it
 //! ```
+//! Version 2 held one sum per pixel (plain pass order); version 3 holds the tree's nodes, so
+//! version 2 files are refused (their sums cannot be put into the tree's order).
+//!
 //! Decisions: a hand-written binary format rather than serde (no new crate, and f64 bit patterns
 //! are stored as they are — a text format would need care to round-trip them). The settings are
 //! free-form `key = value` text pairs, compared as text: the film layer need not know what
@@ -27,11 +38,11 @@
 //! through a temporary name, fsynced and renamed into place ([`super::exr`]'s `write_atomically`),
 //! so a kill at any moment leaves either the previous checkpoint or the new one.
 //!
-//! Left out: compression (a checkpoint is 48 bytes per pixel, written every minute or so; a 1080p
-//! film is 100 MB, which a disk writes in well under a second).
+//! Left out: compression (a node is 48 bytes per pixel; a render keeps at most ⌈log₂ blocks⌉ + 1
+//! of them, written every minute or so).
 
 use super::exr::write_atomically;
-use super::Film;
+use super::{Film, Node, Sums, PASS_BLOCK};
 use crate::error::{Error, Result};
 use glam::DVec3;
 use std::io::Write;
@@ -40,13 +51,15 @@ use std::path::Path;
 /// File magic.
 pub const CHECKPOINT_MAGIC: [u8; 8] = *b"RDNTCKPT";
 /// Format version written by this build; other versions are refused.
-pub const CHECKPOINT_VERSION: u32 = 2;
+pub const CHECKPOINT_VERSION: u32 = 3;
 
 /// A film together with the settings that produced it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Checkpoint {
     /// What identifies the render, as `(key, value)` text; a resume must match every pair.
     pub settings: Vec<(String, String)>,
+    /// What is recorded but not compared (render seconds, the requested pass range, …).
+    pub info: Vec<(String, String)>,
     /// The accumulation state.
     pub film: Film,
 }
@@ -107,6 +120,16 @@ impl<'a> Reader<'a> {
         String::from_utf8(bytes.to_vec())
             .map_err(|_| bad(self.path, format!("the {what} is not UTF-8")))
     }
+    fn pairs(&mut self, what: &str) -> Result<Vec<(String, String)>> {
+        let count = self.u32(&format!("{what} count"))?;
+        let mut out = Vec::new();
+        for _ in 0..count {
+            let k = self.text(&format!("{what} key"))?;
+            let v = self.text(&format!("{what} value"))?;
+            out.push((k, v));
+        }
+        Ok(out)
+    }
     fn dvec3s(&mut self, n: usize, what: &str) -> Result<Vec<DVec3>> {
         let bytes = self.take(n.saturating_mul(24), what)?;
         Ok(bytes
@@ -128,6 +151,7 @@ impl<'a> Reader<'a> {
 fn write_parts(
     out: &mut impl Write,
     settings: &[(String, String)],
+    info: &[(String, String)],
     f: &Film,
 ) -> std::io::Result<()> {
     struct Hashing<'a, W: Write> {
@@ -139,6 +163,16 @@ fn write_parts(
             self.hash = fnv1a64_from(self.hash, bytes);
             self.out.write_all(bytes)
         }
+        fn pairs(&mut self, pairs: &[(String, String)]) -> std::io::Result<()> {
+            self.put(&(pairs.len() as u32).to_le_bytes())?;
+            for (k, v) in pairs {
+                for s in [k, v] {
+                    self.put(&(s.len() as u32).to_le_bytes())?;
+                    self.put(s.as_bytes())?;
+                }
+            }
+            Ok(())
+        }
     }
     let mut h = Hashing {
         out,
@@ -146,24 +180,26 @@ fn write_parts(
     };
     h.put(&CHECKPOINT_MAGIC)?;
     h.put(&CHECKPOINT_VERSION.to_le_bytes())?;
-    h.put(&(settings.len() as u32).to_le_bytes())?;
-    for (k, v) in settings {
-        for s in [k, v] {
-            h.put(&(s.len() as u32).to_le_bytes())?;
-            h.put(s.as_bytes())?;
-        }
-    }
+    h.pairs(settings)?;
+    h.pairs(info)?;
     h.put(&f.width.to_le_bytes())?;
     h.put(&f.height.to_le_bytes())?;
-    h.put(&f.passes.to_le_bytes())?;
-    let means = [f.image_mean_sum, f.image_mean_sum_sq];
-    for v in means.iter().chain(&f.sum).chain(&f.sum_sq) {
-        let [r, g, b] = v.to_array().map(f64::to_le_bytes);
-        let mut px = [0u8; 24];
-        px[..8].copy_from_slice(&r);
-        px[8..16].copy_from_slice(&g);
-        px[16..].copy_from_slice(&b);
-        h.put(&px)?;
+    h.put(&f.next.to_le_bytes())?;
+    let nodes: Vec<&Node> = f.nodes.iter().filter(|n| n.passes > 0).collect();
+    h.put(&(nodes.len() as u32).to_le_bytes())?;
+    for n in nodes {
+        h.put(&n.first.to_le_bytes())?;
+        h.put(&n.passes.to_le_bytes())?;
+        let s = &n.sums;
+        let means = [s.mean_sum, s.mean_sum_sq];
+        for v in means.iter().chain(&s.sum).chain(&s.sum_sq) {
+            let [r, g, b] = v.to_array().map(f64::to_le_bytes);
+            let mut px = [0u8; 24];
+            px[..8].copy_from_slice(&r);
+            px[8..16].copy_from_slice(&g);
+            px[16..].copy_from_slice(&b);
+            h.put(&px)?;
+        }
     }
     let check = h.hash;
     h.out.write_all(&check.to_le_bytes())
@@ -179,20 +215,34 @@ fn bad(path: &Path, message: String) -> Error {
 impl Checkpoint {
     /// The file's bytes (see the module doc for the layout).
     pub fn to_bytes(&self) -> Vec<u8> {
-        let mut out = Vec::with_capacity(64 + self.film.sum.len() * 48);
+        let pixels = self.film.width as usize * self.film.height as usize;
+        let mut out = Vec::with_capacity(64 + self.film.nodes.len() * (64 + pixels * 48));
         // Writing into a Vec cannot fail.
-        let _ = write_parts(&mut out, &self.settings, &self.film);
+        let _ = write_parts(&mut out, &self.settings, &self.info, &self.film);
         out
     }
 
-    /// Writes `film` with `settings` to `path` atomically (temporary file, fsync, rename),
-    /// without copying the film.
+    /// Writes `film` with `settings` (and no info) to `path` atomically (temporary file, fsync,
+    /// rename), without copying the film.
     ///
     /// # Errors
     /// The folder is missing or not writable.
     pub fn save(path: &Path, settings: &[(String, String)], film: &Film) -> Result<()> {
+        Checkpoint::save_with_info(path, settings, &[], film)
+    }
+
+    /// As [`Checkpoint::save`], with `info` pairs (recorded, never compared).
+    ///
+    /// # Errors
+    /// The folder is missing or not writable.
+    pub fn save_with_info(
+        path: &Path,
+        settings: &[(String, String)],
+        info: &[(String, String)],
+        film: &Film,
+    ) -> Result<()> {
         write_atomically(path, |out| {
-            write_parts(out, settings, film).map_err(|e| e.to_string())
+            write_parts(out, settings, info, film).map_err(|e| e.to_string())
         })
     }
 
@@ -232,41 +282,67 @@ impl Checkpoint {
             at: r.at,
             path,
         };
-        let count = r.u32("settings count")?;
-        let mut settings = Vec::new();
-        for _ in 0..count {
-            let k = r.text("settings key")?;
-            let v = r.text("settings value")?;
-            settings.push((k, v));
-        }
+        let settings = r.pairs("settings")?;
+        let info = r.pairs("info")?;
         let width = r.u32("width")?;
         let height = r.u32("height")?;
-        let passes = r.u64("pass count")?;
-        let means = r.dvec3s(2, "sums of the pass means")?;
+        let next = r.u64("next pass")?;
+        let count = r.u32("node count")?;
         let n = width as usize * height as usize;
-        if (body.len() - r.at) as u128 != n as u128 * 48 {
+        let node_bytes = 16 + 48 + n as u128 * 48;
+        if (body.len() - r.at) as u128 != count as u128 * node_bytes {
             return Err(bad(
                 path,
                 format!(
-                    "{} bytes of pixel data for a {width}x{height} film, expected {}",
+                    "{} bytes of node data for {count} nodes of a {width}x{height} film, expected {}",
                     body.len() - r.at,
-                    n as u128 * 48
+                    count as u128 * node_bytes
                 ),
             ));
         }
-        let sum = r.dvec3s(n, "sums")?;
-        let sum_sq = r.dvec3s(n, "sums of squares")?;
+        let mut nodes: Vec<Node> = Vec::with_capacity(count as usize);
+        for _ in 0..count {
+            let first = r.u64("node's first pass")?;
+            let passes = r.u64("node's pass count")?;
+            let means = r.dvec3s(2, "sums of the pass means")?;
+            let sum = r.dvec3s(n, "sums")?;
+            let sum_sq = r.dvec3s(n, "sums of squares")?;
+            let node = Node {
+                first,
+                passes,
+                sums: Sums {
+                    sum,
+                    sum_sq,
+                    mean_sum: means[0],
+                    mean_sum_sq: means[1],
+                },
+            };
+            // A node is a complete aligned one or an unfinished block from a block boundary,
+            // after the previous node and within the film's passes.
+            let shape_ok = node.is_complete()
+                || (passes > 0 && passes < PASS_BLOCK && first % PASS_BLOCK == 0);
+            let after = nodes.last().is_none_or(|p| p.end() <= first);
+            if !shape_ok || !after || first.checked_add(passes).is_none_or(|e| e > next) {
+                return Err(bad(
+                    path,
+                    format!(
+                        "its node of passes {first}..+{passes} is not a node of the block tree"
+                    ),
+                ));
+            }
+            nodes.push(node);
+        }
+        let mut film = Film {
+            width,
+            height,
+            nodes,
+            next,
+        };
+        film.normalize();
         Ok(Checkpoint {
             settings,
-            film: Film {
-                width,
-                height,
-                sum,
-                sum_sq,
-                passes,
-                image_mean_sum: means[0],
-                image_mean_sum_sq: means[1],
-            },
+            info,
+            film,
         })
     }
 
@@ -275,7 +351,7 @@ impl Checkpoint {
     /// # Errors
     /// The folder is missing or not writable.
     pub fn write(&self, path: &Path) -> Result<()> {
-        Checkpoint::save(path, &self.settings, &self.film)
+        Checkpoint::save_with_info(path, &self.settings, &self.info, &self.film)
     }
 
     /// Reads a checkpoint file.
@@ -300,38 +376,43 @@ impl Checkpoint {
     /// # Errors
     /// [`Error::Settings`] naming the first key whose value differs, is missing or is extra.
     pub fn check_settings(&self, expected: &[(String, String)], path: &Path) -> Result<()> {
-        let lookup = |list: &[(String, String)], key: &str| {
-            list.iter().find(|(k, _)| k == key).map(|(_, v)| v.clone())
+        let Some((key, have, want)) = first_difference(&self.settings, expected, &[]) else {
+            return Ok(());
         };
-        for (key, want) in expected {
-            match lookup(&self.settings, key) {
-                Some(have) if have == *want => {}
-                Some(have) => {
-                    return Err(Error::Settings(format!(
-                        "cannot resume from {}: it was written with {key} = {have}, this render has {key} = {want}",
-                        path.display()
-                    )))
-                }
-                None => {
-                    return Err(Error::Settings(format!(
-                        "cannot resume from {}: it does not record {key} (this render has {key} = {want})",
-                        path.display()
-                    )))
-                }
-            }
-        }
-        if let Some((key, have)) = self
-            .settings
-            .iter()
-            .find(|(k, _)| lookup(expected, k).is_none())
-        {
-            return Err(Error::Settings(format!(
-                "cannot resume from {}: it was written with {key} = {have}, which this render does not have",
-                path.display()
-            )));
-        }
-        Ok(())
+        let at = path.display();
+        Err(Error::Settings(match (have, want) {
+            (Some(have), Some(want)) => format!(
+                "cannot resume from {at}: it was written with {key} = {have}, this render has {key} = {want}"
+            ),
+            (None, Some(want)) => format!(
+                "cannot resume from {at}: it does not record {key} (this render has {key} = {want})"
+            ),
+            (have, None) => format!(
+                "cannot resume from {at}: it was written with {key} = {}, which this render does not have",
+                have.unwrap_or_default()
+            ),
+        }))
     }
+}
+
+/// The first key (in `b`'s order, then `a`'s) whose value differs between two settings lists,
+/// skipping the keys in `ignore`: (key, value in `a`, value in `b`), `None` where missing.
+pub(crate) fn first_difference(
+    a: &[(String, String)],
+    b: &[(String, String)],
+    ignore: &[&str],
+) -> Option<(String, Option<String>, Option<String>)> {
+    let lookup = |list: &[(String, String)], key: &str| {
+        list.iter().find(|(k, _)| k == key).map(|(_, v)| v.clone())
+    };
+    b.iter()
+        .chain(a)
+        .map(|(k, _)| k)
+        .filter(|k| !ignore.contains(&k.as_str()))
+        .find_map(|key| {
+            let (x, y) = (lookup(a, key), lookup(b, key));
+            (x != y).then(|| (key.clone(), x, y))
+        })
 }
 
 #[cfg(test)]
@@ -339,9 +420,10 @@ mod tests {
     use super::*;
     use glam::Vec3;
 
+    /// 37 passes: a level-1 node (passes 0..32) and an open block of 5.
     fn film() -> Film {
         let mut f = Film::new(5, 3);
-        for k in 0..3u32 {
+        for k in 0..37u32 {
             use rayon::prelude::*;
             f.rows_mut().for_each(|mut row| {
                 for x in 0..row.width() {
@@ -350,8 +432,10 @@ mod tests {
                     row.add(x, Vec3::new(v, 1.0 / 3.0, -0.0));
                 }
             });
+            f.record_pass_mean(DVec3::splat(k as f64 / 3.0));
             f.finish_passes(1);
         }
+        assert_eq!(f.nodes.len(), 2);
         f
     }
 
@@ -366,26 +450,36 @@ mod tests {
     fn round_trip_is_bit_exact() {
         let c = Checkpoint {
             settings: settings(),
+            info: vec![("seconds".into(), "1.5".into())],
             film: film(),
         };
         let back = Checkpoint::from_bytes(&c.to_bytes(), Path::new("c.ckpt")).unwrap();
         // PartialEq on f64 would call −0 and +0 equal; compare the bits.
         let bits = |f: &Film| -> Vec<u64> {
-            f.sum
+            f.nodes
                 .iter()
-                .chain(&f.sum_sq)
-                .flat_map(|v| v.to_array().map(f64::to_bits))
+                .flat_map(|n| {
+                    let s = &n.sums;
+                    [s.mean_sum, s.mean_sum_sq]
+                        .into_iter()
+                        .chain(s.sum.iter().chain(&s.sum_sq).copied())
+                        .flat_map(|v| v.to_array().map(f64::to_bits))
+                        .chain([n.first, n.passes])
+                        .collect::<Vec<_>>()
+                })
                 .collect()
         };
         assert_eq!(bits(&back.film), bits(&c.film));
         assert_eq!(back, c);
-        assert_eq!(back.film.passes(), 3);
+        assert_eq!(back.film.passes(), 37);
+        assert_eq!(back.film.next_pass(), 37);
     }
 
     #[test]
     fn every_truncation_and_bit_flip_is_refused_with_the_file_name() {
         let bytes = Checkpoint {
             settings: settings(),
+            info: vec![("seconds".into(), "1.5".into())],
             film: film(),
         }
         .to_bytes();
@@ -413,20 +507,22 @@ mod tests {
     fn other_versions_are_refused() {
         let mut bytes = Checkpoint {
             settings: vec![],
+            info: vec![],
             film: Film::new(1, 1),
         }
         .to_bytes();
-        bytes[8] = 1;
+        bytes[8] = 2;
         let e = Checkpoint::from_bytes(&bytes, Path::new("c"))
             .unwrap_err()
             .to_string();
-        assert!(e.contains("format version 1"), "{e}");
+        assert!(e.contains("format version 2"), "{e}");
     }
 
     #[test]
     fn differing_settings_are_named() {
         let c = Checkpoint {
             settings: settings(),
+            info: vec![("seconds".into(), "1.5".into())],
             film: Film::new(1, 1),
         };
         let p = Path::new("c.ckpt");
@@ -456,6 +552,7 @@ mod tests {
         let path = dir.join("c.ckpt");
         let c = Checkpoint {
             settings: settings(),
+            info: vec![("seconds".into(), "1.5".into())],
             film: film(),
         };
         c.write(&path).unwrap();
