@@ -2,15 +2,11 @@
 //! uninterrupted run bitwise), SIGINT/SIGTERM (the image so far, its true sample count, exit
 //! 130/143), and resumes whose settings differ.
 
-use crate::util::{oiiotool, radiant, scratch, text};
+use crate::util::{
+    assert_bitwise_equal, header_samples, radiant, s, scratch, text, wait_for_checkpoint,
+};
 use radiant::film::{read_exr, Checkpoint};
-use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
-use std::time::{Duration, Instant};
-
-fn s(p: &Path) -> &str {
-    p.to_str().expect("UTF-8 test paths")
-}
 
 fn spawn(args: &[&str]) -> Child {
     radiant()
@@ -28,24 +24,6 @@ fn run(args: &[&str]) -> Output {
     o
 }
 
-/// Waits until `child` has written a checkpoint holding at least one pass; returns its passes.
-/// The deadline only guards against a hang; nothing is asserted about time.
-fn wait_for_checkpoint(child: &mut Child, path: &Path) -> u64 {
-    let deadline = Instant::now() + Duration::from_secs(120);
-    loop {
-        if let Ok(c) = Checkpoint::read(path) {
-            if c.film.passes() > 0 {
-                return c.film.passes();
-            }
-        }
-        if let Ok(Some(status)) = child.try_wait() {
-            panic!("the render ended ({status}) before its first checkpoint");
-        }
-        assert!(Instant::now() < deadline, "no checkpoint after 120 s");
-        std::thread::sleep(Duration::from_millis(10));
-    }
-}
-
 fn send(signal: &str, child: &Child) {
     let ok = Command::new("kill")
         .args([signal, &child.id().to_string()])
@@ -53,22 +31,6 @@ fn send(signal: &str, child: &Child) {
         .expect("kill runs")
         .success();
     assert!(ok, "kill {signal} failed");
-}
-
-fn assert_bitwise_equal(a: &Path, b: &Path) {
-    assert_eq!(read_exr(a).unwrap(), read_exr(b).unwrap(), "{a:?} vs {b:?}");
-    let d = oiiotool(&["--fail", "0", "--failpercent", "0", "--diff", s(a), s(b)]);
-    assert!(d.status.success(), "oiiotool --diff: {}", text(&d));
-}
-
-fn header_samples(exr: &Path) -> u64 {
-    let info = oiiotool(&["--info", "-v", s(exr)]);
-    let t = text(&info);
-    let line = t
-        .lines()
-        .find(|l| l.trim_start().starts_with("radiant.samples:"))
-        .unwrap_or_else(|| panic!("no radiant.samples in {t}"));
-    line.split('"').nth(1).unwrap().parse().unwrap()
 }
 
 #[test]

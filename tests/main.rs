@@ -18,5 +18,9 @@ mod corpus;
 mod faults;
 /// Instant radiosity: agreement, convergence, bounding and compensation.
 mod instant_radiosity;
+/// The render farm: a single-node Slurm, an array of part renders, the merge.
+mod slurm;
+/// Split renders: parts of pass ranges merge bitwise; the merge's refusals.
+mod split;
 /// Hostile scenes (scenes/stiff): no NaN, Inf or negative value, and known answers.
 mod stability;

@@ -3,11 +3,12 @@
 #![allow(dead_code)]
 
 use glam::Vec3;
-use radiant::film::Image;
+use radiant::film::{read_exr, Checkpoint, Image};
 use radiant::render::{render, RenderSettings, Silent};
 use radiant::scene::{Scene, SceneDescription};
-use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output};
+use std::time::{Duration, Instant};
 
 /// A fresh, empty folder under target/test-output for one test.
 pub fn scratch(name: &str) -> PathBuf {
@@ -206,4 +207,43 @@ pub fn assert_ir_agrees_with_path(
         4.0,
     );
     (ir_m, path_m)
+}
+
+/// A test path as text.
+pub fn s(p: &Path) -> &str {
+    p.to_str().expect("UTF-8 test paths")
+}
+
+/// Waits until `child` has written a checkpoint holding at least one pass; returns its passes.
+/// The deadline only guards against a hang; nothing is asserted about time.
+pub fn wait_for_checkpoint(child: &mut Child, path: &Path) -> u64 {
+    let deadline = Instant::now() + Duration::from_secs(120);
+    loop {
+        if let Ok(c) = Checkpoint::read(path) {
+            if c.film.passes() > 0 {
+                return c.film.passes();
+            }
+        }
+        if let Ok(Some(status)) = child.try_wait() {
+            panic!("the render ended ({status}) before its first checkpoint");
+        }
+        assert!(Instant::now() < deadline, "no checkpoint after 120 s");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+pub fn assert_bitwise_equal(a: &Path, b: &Path) {
+    assert_eq!(read_exr(a).unwrap(), read_exr(b).unwrap(), "{a:?} vs {b:?}");
+    let d = oiiotool(&["--fail", "0", "--failpercent", "0", "--diff", s(a), s(b)]);
+    assert!(d.status.success(), "oiiotool --diff: {}", text(&d));
+}
+
+pub fn header_samples(exr: &Path) -> u64 {
+    let info = oiiotool(&["--info", "-v", s(exr)]);
+    let t = text(&info);
+    let line = t
+        .lines()
+        .find(|l| l.trim_start().starts_with("radiant.samples:"))
+        .unwrap_or_else(|| panic!("no radiant.samples in {t}"));
+    line.split('"').nth(1).unwrap().parse().unwrap()
 }

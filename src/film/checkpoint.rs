@@ -504,6 +504,29 @@ mod tests {
     }
 
     #[test]
+    fn nodes_that_are_not_nodes_of_the_block_tree_are_refused() {
+        let c = Checkpoint {
+            settings: vec![],
+            info: vec![],
+            film: film(),
+        };
+        // The open block's first pass (after the settings and info counts, the size and the next
+        // pass, the node count, and the first node) moved off its block boundary, checksum fixed.
+        let mut bytes = c.to_bytes();
+        let node = 16 + 48 + 15 * 48;
+        let at = 8 + 4 + 4 + 4 + 8 + 8 + 4 + node;
+        assert_eq!(bytes[at..at + 8], 32u64.to_le_bytes());
+        bytes[at..at + 8].copy_from_slice(&33u64.to_le_bytes());
+        let n = bytes.len() - 8;
+        let check = fnv1a64(&bytes[..n]);
+        bytes[n..].copy_from_slice(&check.to_le_bytes());
+        let e = Checkpoint::from_bytes(&bytes, Path::new("c"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("passes 33..+5 is not a node of the block tree"), "{e}");
+    }
+
+    #[test]
     fn other_versions_are_refused() {
         let mut bytes = Checkpoint {
             settings: vec![],
