@@ -3,7 +3,8 @@
 //! resumed), and the merge refuses what would give a wrong or silently incomplete image.
 
 use crate::util::{
-    assert_bitwise_equal, header_samples, oiiotool, radiant, s, scratch, text, wait_for_checkpoint,
+    assert_bitwise_equal, header_samples, oiiotool, oiiotool_diff_zero, radiant, s, scratch, text,
+    wait_for_checkpoint,
 };
 use radiant::film::{block_aligned_share, merge_parts, Checkpoint, PASS_BLOCK};
 use radiant::integrator::IntegratorKind;
@@ -207,16 +208,10 @@ fn a_part_killed_and_resumed_merges_through_the_cli_to_the_single_process_image_
         s(&parts[0]),
         s(&parts[2]),
     ]);
-    let d = oiiotool(&[
-        "--fail",
-        "0",
-        "--failpercent",
-        "0",
-        "--diff",
-        s(&two),
-        s(&single),
-    ]);
-    assert!(!d.status.success(), "two parts gave the whole image");
+    assert!(
+        !oiiotool_diff_zero(&two, &single).0,
+        "two parts gave the whole image"
+    );
 }
 
 #[test]

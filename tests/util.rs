@@ -232,10 +232,17 @@ pub fn wait_for_checkpoint(child: &mut Child, path: &Path) -> u64 {
     }
 }
 
+/// `oiiotool --diff` of two images at a zero threshold: its output, and whether they are equal.
+pub fn oiiotool_diff_zero(a: &Path, b: &Path) -> (bool, Output) {
+    let d = oiiotool(&["--fail", "0", "--failpercent", "0", "--diff", s(a), s(b)]);
+    (d.status.success(), d)
+}
+
+/// The two EXRs hold the same pixels, bit for bit (read back, and by oiiotool at threshold 0).
 pub fn assert_bitwise_equal(a: &Path, b: &Path) {
     assert_eq!(read_exr(a).unwrap(), read_exr(b).unwrap(), "{a:?} vs {b:?}");
-    let d = oiiotool(&["--fail", "0", "--failpercent", "0", "--diff", s(a), s(b)]);
-    assert!(d.status.success(), "oiiotool --diff: {}", text(&d));
+    let (equal, d) = oiiotool_diff_zero(a, b);
+    assert!(equal, "oiiotool --diff: {}", text(&d));
 }
 
 pub fn header_samples(exr: &Path) -> u64 {

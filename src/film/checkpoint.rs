@@ -523,7 +523,10 @@ mod tests {
         let e = Checkpoint::from_bytes(&bytes, Path::new("c"))
             .unwrap_err()
             .to_string();
-        assert!(e.contains("passes 33..+5 is not a node of the block tree"), "{e}");
+        assert!(
+            e.contains("passes 33..+5 is not a node of the block tree"),
+            "{e}"
+        );
     }
 
     #[test]
