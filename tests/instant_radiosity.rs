@@ -216,14 +216,22 @@ fn caustic_strategies_agree_and_their_mis_combination_has_the_lowest_variance() 
                 .sum();
             let mean = out.film.mean().mean();
             let se = out.film.variance_of_image_mean().map(f64::sqrt);
-            eprintln!("{name} {strategy:?}: mean {mean:.5} ± {se:.5}, total variance {variance:.4e}");
+            eprintln!(
+                "{name} {strategy:?}: mean {mean:.5} ± {se:.5}, total variance {variance:.4e}"
+            );
             (strategy, mean, se, variance)
         })
         .collect();
         let (_, mis_mean, mis_se, mis_var) = runs[0];
         for &(strategy, mean, se, var) in &runs[1..] {
             let sigma = (se * se + mis_se * mis_se).map(f64::sqrt);
-            assert_within(&format!("{name}: {strategy:?} vs MIS"), mean, mis_mean, sigma, 4.0);
+            assert_within(
+                &format!("{name}: {strategy:?} vs MIS"),
+                mean,
+                mis_mean,
+                sigma,
+                4.0,
+            );
             if mis_var >= var {
                 failures.push(format!(
                     "{name}: MIS variance {mis_var:.4e} not below {strategy:?}'s {var:.4e}"

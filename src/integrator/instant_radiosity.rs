@@ -53,7 +53,9 @@ use crate::material::lobes::DEFAULT_NEAR_SPECULAR_EXPONENT;
 use crate::material::{LobeSplit, TransportMode};
 use crate::sampling::{dimensions as dim, SampleStream, Sampler};
 use crate::scene::{Scene, SurfaceHit};
-use crate::vpl::{generate_vpls, trace_caustics, CausticMis, CausticStrategy, Vpl, VplKind, VplPass};
+use crate::vpl::{
+    generate_vpls, trace_caustics, CausticMis, CausticStrategy, Vpl, VplKind, VplPass,
+};
 use glam::Vec3;
 
 /// Vertices after which a camera path is cut even if roulette has not ended it (counted).
@@ -201,7 +203,9 @@ impl InstantRadiosity {
                 )));
             }
         }
-        let caustic_density = ir.caustic_paths_per_pixel.unwrap_or(DEFAULT_CAUSTIC_PATHS_PER_PIXEL);
+        let caustic_density = ir
+            .caustic_paths_per_pixel
+            .unwrap_or(DEFAULT_CAUSTIC_PATHS_PER_PIXEL);
         if !(caustic_density >= 0.0 && caustic_density.is_finite()) {
             return Err(Error::Settings(format!(
                 "--caustic-paths {caustic_density}: expected a finite number ≥ 0 of light paths per pixel"
@@ -219,10 +223,7 @@ impl InstantRadiosity {
             (_, None) => (automatic_bound(scene.bounds_diagonal()), true),
         };
         let split = LobeSplit { near_specular };
-        let chains = scene
-            .materials()
-            .iter()
-            .any(|m| split.has_chain(&m.bsdf));
+        let chains = scene.materials().iter().any(|m| split.has_chain(&m.bsdf));
         let mut strategy = ir.caustics.unwrap_or(CausticStrategy::Mis);
         let (w, h) = resolution;
         let mut light_paths = (caustic_density as f64 * w as f64 * h as f64).ceil() as u64;
@@ -387,9 +388,9 @@ impl InstantRadiosity {
                     1.0
                 } else {
                     [
-                    if emits { w.emit } else { 0.0 },
-                    if connectable { w.connect } else { 0.0 },
-                    if chain { w.chain.unwrap_or(1.0) } else { 0.0 },
+                        if emits { w.emit } else { 0.0 },
+                        if connectable { w.connect } else { 0.0 },
+                        if chain { w.chain.unwrap_or(1.0) } else { 0.0 },
                     ]
                     .into_iter()
                     .fold(0.0f32, f32::max)
@@ -414,7 +415,9 @@ impl InstantRadiosity {
             let (u_lobe, u_dir, u_roulette) = vertex_samples(stream, depth);
             let frame = Frame::from_normal(v.ns);
             let wo_local = frame.to_local(wo);
-            let Some(ls) = self.split.sample(bsdf, wo_local, u_lobe, u_dir, TransportMode::Radiance)
+            let Some(ls) =
+                self.split
+                    .sample(bsdf, wo_local, u_lobe, u_dir, TransportMode::Radiance)
             else {
                 return total;
             };
@@ -535,14 +538,16 @@ impl InstantRadiosity {
             Link::Pending { camera_density } => {
                 // v is the chain origin z of whatever light it contributes.
                 let mis = &self.caustics;
-                let emitter = scene.lights().light_of_triangle(v.triangle).and_then(|l| {
-                    match scene.lights().lights()[l] {
-                        crate::light::Light::Area(a) => Some(scene.lights().pmf(l) / a.area),
-                        _ => None,
-                    }
-                });
-                let weight =
-                    |density: Option<f32>| mis.camera_weight(camera_density, mis.light_density(density));
+                let emitter =
+                    scene.lights().light_of_triangle(v.triangle).and_then(|l| {
+                        match scene.lights().lights()[l] {
+                            crate::light::Light::Area(a) => Some(scene.lights().pmf(l) / a.area),
+                            _ => None,
+                        }
+                    });
+                let weight = |density: Option<f32>| {
+                    mis.camera_weight(camera_density, mis.light_density(density))
+                };
                 Weights {
                     emit: emitter.map_or(0.0, |d| weight(Some(d))),
                     // A surface origin z: light tracing's alone (see `crate::vpl::caustics`).
@@ -704,7 +709,9 @@ impl InstantRadiosity {
         let f_y = match receiver_diffuse {
             Some(f) if cos_y * wo_local.z > 0.0 => f,
             Some(_) => return None,
-            None => self.split.eval_connectable(bsdf, wo_local, frame.to_local(w)),
+            None => self
+                .split
+                .eval_connectable(bsdf, wo_local, frame.to_local(w)),
         };
         if !contributes(f_y) {
             return None;

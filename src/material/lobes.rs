@@ -82,11 +82,12 @@ impl LobeSplit {
     /// `f_c(wo, wi)`: the connectable lobes only.
     pub fn eval_connectable(&self, bsdf: &Bsdf, wo: Vec3, wi: Vec3) -> Vec3 {
         match bsdf {
-            Bsdf::Glossy(g) if self.phong_is_chain(bsdf) => match reflection_configuration(wo, wi)
-            {
-                Some(_) => g.kd * FRAC_1_PI,
-                None => Vec3::ZERO,
-            },
+            Bsdf::Glossy(g) if self.phong_is_chain(bsdf) => {
+                match reflection_configuration(wo, wi) {
+                    Some(_) => g.kd * FRAC_1_PI,
+                    None => Vec3::ZERO,
+                }
+            }
             _ => bsdf.eval(wo, wi, TransportMode::Radiance),
         }
     }
@@ -95,11 +96,12 @@ impl LobeSplit {
     /// lobe selection included.
     pub fn pdf_connectable(&self, bsdf: &Bsdf, wo: Vec3, wi: Vec3) -> f32 {
         match bsdf {
-            Bsdf::Glossy(g) if self.phong_is_chain(bsdf) => match reflection_configuration(wo, wi)
-            {
-                Some((_, wi)) => g.diffuse_probability() * square_to_cosine_hemisphere_pdf(wi),
-                None => 0.0,
-            },
+            Bsdf::Glossy(g) if self.phong_is_chain(bsdf) => {
+                match reflection_configuration(wo, wi) {
+                    Some((_, wi)) => g.diffuse_probability() * square_to_cosine_hemisphere_pdf(wi),
+                    None => 0.0,
+                }
+            }
             _ => bsdf.pdf(wo, wi),
         }
     }
@@ -165,7 +167,9 @@ mod tests {
     /// is what `eval_connectable` integrates.
     #[test]
     fn split_sampling_integrates_both_parts_of_the_bsdf() {
-        let split = LobeSplit { near_specular: 50.0 };
+        let split = LobeSplit {
+            near_specular: 50.0,
+        };
         let g = Bsdf::Glossy(Glossy::new(Vec3::splat(0.3), Vec3::splat(0.6), 400.0));
         let wo = Vec3::new(0.3, -0.2, 0.93).normalize();
         let sampler = Sampler::new(SamplerKind::Sobol, 7, (1, 1));
@@ -201,7 +205,11 @@ mod tests {
             }
         }
         full /= n as f64;
-        assert!((full - (chain + conn)).abs() < 5e-3, "mixture {full} vs {}", chain + conn);
+        assert!(
+            (full - (chain + conn)).abs() < 5e-3,
+            "mixture {full} vs {}",
+            chain + conn
+        );
     }
 
     #[test]

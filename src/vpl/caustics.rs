@@ -190,7 +190,8 @@ pub fn trace_caustics(
                 let mut stream = sampler.caustic_path(pass * m as u64 + j as u64);
                 let mut shadow = 0u64;
                 let mut vertex = |v: &LightVertex| {
-                    if let Some(splat) = splat_to_camera(scene, split, camera, mis, v, &mut shadow) {
+                    if let Some(splat) = splat_to_camera(scene, split, camera, mis, v, &mut shadow)
+                    {
                         entries.push(splat);
                     }
                 };

@@ -7,10 +7,10 @@
 
 use crate::geometry::{Frame, Ray};
 use crate::integrator::RayCounts;
+use crate::light::EmissionSample;
 use crate::material::{LobeSplit, TransportMode};
 use crate::sampling::{dimensions as dim, SampleStream};
 use crate::scene::{Scene, SurfaceHit};
-use crate::light::EmissionSample;
 use glam::Vec3;
 
 /// Surface vertices after which a light path is cut even if roulette has not ended it (counted).
