@@ -4,6 +4,8 @@
 //! them) and their signatures differ between Embree 3 (Debian 12) and Embree 4 (Debian 13). The
 //! shim hides both, so bindgen only ever reads `ffi/embree_shim.h`, which does not include
 //! Embree: the generated Rust is the same for either major, and Rust code has no version `cfg`.
+//!
+//! It also copies the font the PNG plots are labelled with into OUT_DIR (see [`copy_plot_font`]).
 
 use std::env;
 use std::path::{Path, PathBuf};
@@ -25,6 +27,7 @@ fn main() {
     println!("cargo:rerun-if-changed=ffi/embree_bench.c");
     println!("cargo:rerun-if-env-changed=EMBREE_DIR");
     let out = PathBuf::from(env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
+    copy_plot_font(&out);
 
     // docs.rs has no Embree: the bindings need only the shim header, so documentation still
     // builds; nothing is compiled or linked.
@@ -57,6 +60,36 @@ fn main() {
         .expect("bindgen could not parse ffi/embree_shim.h (is libclang-dev installed?)")
         .write_to_file(out.join("embree_shim.rs"))
         .expect("cannot write bindings to OUT_DIR");
+}
+
+/// DejaVu Sans, from Debian's `fonts-dejavu-core` (scripts/deps installs it), or the TrueType
+/// file `RADIANT_PLOT_FONT` names, copied to OUT_DIR/plot-font.ttf with its licence notice
+/// (OUT_DIR/plot-font-notice.txt) for `include_bytes!`: the PNG plots draw their text with it
+/// (plotters + ab_glyph). DejaVu's licence (the Bitstream Vera licence; DejaVu's changes are
+/// public domain) allows embedding and redistribution with its notice, which the library
+/// carries (`figures::plot::PLOT_FONT_NOTICE`).
+fn copy_plot_font(out: &Path) {
+    println!("cargo:rerun-if-env-changed=RADIANT_PLOT_FONT");
+    let (font, notice) = match env::var_os("RADIANT_PLOT_FONT") {
+        Some(f) => (PathBuf::from(f), None),
+        None => (
+            PathBuf::from("/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf"),
+            Some(PathBuf::from("/usr/share/doc/fonts-dejavu-core/copyright")),
+        ),
+    };
+    println!("cargo:rerun-if-changed={}", font.display());
+    if let Err(e) = std::fs::copy(&font, out.join("plot-font.ttf")) {
+        eprintln!(
+            "error: cannot read the plot font {}: {e}; install Debian's `fonts-dejavu-core` \
+             (scripts/deps does) or set RADIANT_PLOT_FONT to a TrueType file",
+            font.display()
+        );
+        std::process::exit(1);
+    }
+    let text = notice
+        .and_then(|n| std::fs::read_to_string(n).ok())
+        .unwrap_or_else(|| format!("{}: see the font's own licence", font.display()));
+    std::fs::write(out.join("plot-font-notice.txt"), text).expect("cannot write to OUT_DIR");
 }
 
 /// `EMBREE_DIR` first (an explicit choice beats the system), then the compiler's own include

@@ -17,6 +17,7 @@ pub mod material;
 pub mod render;
 pub mod sampling;
 pub mod scene;
+pub mod texture;
 pub mod vpl;
 
 pub use error::{Error, Result};

@@ -14,6 +14,10 @@
 //!   geometric normal (12) plus Embree's copy of the indices (12) and its BVH, per vertex Embree's
 //!   padded vertex copy (16). The BVH is estimated at [`EMBREE_BVH_BYTES_PER_TRIANGLE`], measured
 //!   (see that constant) with the default build options.
+//! - **Textures**, checked one at a time as the loader meets them, before each is decoded (its
+//!   size read from the file's header): 4 bytes a texel for 8-bit images, 16 for wider ones
+//!   ([`crate::texture::decoded_bytes_at_most`] assumes 16). Textures loaded earlier are resident
+//!   by then, so the available memory already counts them.
 //!
 //! # What is available
 //! The smallest of: `MemAvailable` in /proc/meminfo (the kernel's estimate of what can be

@@ -136,11 +136,28 @@ fn planned_passes(scene: &Scene, settings: &RenderSettings) -> Option<u64> {
 /// Samples per pixel when neither the settings nor the scene say.
 pub const DEFAULT_SPP: u32 = 64;
 
+/// "64 passes × 8 samples per pixel = 512 spp" (or "64 passes = 64 spp" at one sample a pass):
+/// what a render accumulated, as the summary and the progress lines print it.
+pub fn describe_samples(passes: u64, samples_per_pass: u64) -> String {
+    let plural = |n: u64, word: &str| format!("{n} {word}{}", if n == 1 { "" } else { "es" });
+    if samples_per_pass == 1 {
+        format!("{} = {passes} spp", plural(passes, "pass"))
+    } else {
+        format!(
+            "{} × {samples_per_pass} samples per pixel = {} spp",
+            plural(passes, "pass"),
+            passes * samples_per_pass
+        )
+    }
+}
+
 /// Progress as the render loop reports it.
 #[derive(Clone, Copy, Debug)]
 pub struct Progress {
     /// Passes done.
     pub passes: u64,
+    /// Camera samples per pixel in each pass.
+    pub samples_per_pass: u64,
     /// Passes planned, when known (not for time-limited renders).
     pub planned: Option<u64>,
     /// Time spent rendering so far.
@@ -175,8 +192,11 @@ impl RenderObserver for Silent {}
 pub struct RenderStats {
     /// Wall-clock seconds spent in passes (scene loading and Embree build excluded).
     pub seconds: f64,
-    /// Passes (samples per pixel) accumulated.
+    /// Passes accumulated.
     pub passes: u64,
+    /// Camera samples per pixel in each pass (S for instant radiosity, 1 for the path tracer):
+    /// the image holds `passes × samples_per_pass` samples per pixel.
+    pub samples_per_pass: u64,
     /// Rays by kind, and counted anomalies.
     pub rays: RayCounts,
     /// True when the observer cancelled before the planned end.
@@ -193,6 +213,11 @@ pub struct RenderStats {
 }
 
 impl RenderStats {
+    /// Camera samples per pixel accumulated: passes × samples per pass.
+    pub fn samples_per_pixel(&self) -> u64 {
+        self.passes * self.samples_per_pass
+    }
+
     /// Ray queries per second.
     pub fn rays_per_second(&self) -> f64 {
         if self.seconds > 0.0 {
@@ -361,6 +386,7 @@ pub fn render(
         }
         let progress = Progress {
             passes: film.passes(),
+            samples_per_pass: per_pass,
             planned,
             elapsed: start.elapsed(),
             time_limit: settings.time_limit,
@@ -375,7 +401,8 @@ pub fn render(
     let metadata = ImageMetadata {
         integrator: integrator.kind().name().to_string(),
         sampler: settings.sampler.name().to_string(),
-        samples: film.passes(),
+        samples: film.passes() * per_pass,
+        passes: film.passes(),
         seconds,
         seed: settings.seed,
         scene: scene.name().to_string(),
@@ -387,6 +414,7 @@ pub fn render(
     let stats = RenderStats {
         seconds,
         passes: film.passes(),
+        samples_per_pass: per_pass,
         rays,
         cancelled,
         plan,

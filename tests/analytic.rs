@@ -67,12 +67,14 @@ fn description(
         mesh: TriangleMesh {
             positions,
             normals: None,
+            uvs: None,
             triangles,
             material,
         },
         materials,
         point_lights: vec![],
         spot_lights: vec![],
+        textures: vec![],
         stats: Default::default(),
     }
 }

@@ -23,7 +23,15 @@ fn render_writes_exr_and_png_and_a_summary() {
     let t = text(&o);
     assert!(o.status.success(), "{t}");
     assert!(out.is_file() && dir.join("box.png").is_file(), "{t}");
-    for needle in ["cornell-box", "48x32", "4 spp", "Mrays/s", "plan:", "wrote"] {
+    // The default integrator (ir) takes 8 camera samples per pixel in each pass.
+    for needle in [
+        "cornell-box",
+        "48x32",
+        "4 passes × 8 samples per pixel = 32 spp",
+        "Mrays/s",
+        "plan:",
+        "wrote",
+    ] {
         assert!(t.contains(needle), "summary lacks {needle:?}: {t}");
     }
     // oiiotool reads it, finds the header, and finds no NaN/Inf (--diff would let those through).
@@ -33,7 +41,9 @@ fn render_writes_exr_and_png_and_a_summary() {
     for needle in [
         "48 x   32",
         "radiant.integrator: \"ir\"",
-        "radiant.samples: \"4\"",
+        "radiant.passes: \"4\"",
+        "radiant.samples: \"32\"",
+        "samplesPerPixel: 32",
         "radiant.scene: \"cornell-box\"",
     ] {
         assert!(

@@ -61,13 +61,13 @@ fn assert_bitwise_equal(a: &Path, b: &Path) {
     assert!(d.status.success(), "oiiotool --diff: {}", text(&d));
 }
 
-fn header_samples(exr: &Path) -> u64 {
+fn header_passes(exr: &Path) -> u64 {
     let info = oiiotool(&["--info", "-v", s(exr)]);
     let t = text(&info);
     let line = t
         .lines()
-        .find(|l| l.trim_start().starts_with("radiant.samples:"))
-        .unwrap_or_else(|| panic!("no radiant.samples in {t}"));
+        .find(|l| l.trim_start().starts_with("radiant.passes:"))
+        .unwrap_or_else(|| panic!("no radiant.passes in {t}"));
     line.split('"').nth(1).unwrap().parse().unwrap()
 }
 
@@ -123,7 +123,7 @@ fn a_render_killed_with_sigkill_resumes_to_the_uninterrupted_image_bitwise() {
     );
     run(&[&common[..], &["-o", s(&reference)]].concat());
     assert_bitwise_equal(&resumed, &reference);
-    assert_eq!(header_samples(&resumed), 3000);
+    assert_eq!(header_passes(&resumed), 3000);
     // The comparison can fail: the partial film is another image.
     assert_ne!(partial.film.mean(), read_exr(&reference).unwrap());
 }
@@ -154,7 +154,7 @@ fn sigint_and_sigterm_stop_at_a_pass_boundary_and_write_the_true_sample_count() 
         let stderr = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(code), "{signal}: {stderr}");
         assert!(!stderr.contains("panicked"), "{stderr}");
-        let samples = header_samples(&out);
+        let samples = header_passes(&out);
         let name = if code == 130 { "SIGINT" } else { "SIGTERM" };
         assert!(
             stderr.contains(&format!(

@@ -118,7 +118,7 @@ pub fn converge_command(args: ConvergeArgs) -> Result<ExitCode> {
         display.finish();
         if let Some(last) = curve.snapshots.last() {
             eprintln!(
-                "  {}: {} spp in {:.2} s (+{:.3} s evaluating), RMSE {:.3e}, no-emitter {:.3e}, relMSE {:.3e}",
+                "  {}: {} passes in {:.2} s (+{:.3} s evaluating), RMSE {:.3e}, no-emitter {:.3e}, relMSE {:.3e}",
                 method.label(),
                 last.passes,
                 curve.seconds,

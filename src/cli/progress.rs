@@ -2,7 +2,7 @@
 
 use super::args::ProgressMode;
 use indicatif::{ProgressBar, ProgressStyle};
-use radiant::render::{Progress, RenderObserver};
+use radiant::render::{describe_samples, Progress, RenderObserver};
 use std::io::IsTerminal;
 use std::time::{Duration, Instant};
 
@@ -26,7 +26,7 @@ impl Reporter {
             let template = if time_limit.is_some() {
                 "{elapsed_precise} [{bar:40}] {msg}"
             } else {
-                "{elapsed_precise} [{bar:40}] {pos}/{len} spp, eta {eta} {msg}"
+                "{elapsed_precise} [{bar:40}] {pos}/{len} passes, eta {eta} {msg}"
             };
             if let Ok(style) = ProgressStyle::with_template(template) {
                 b.set_style(style.progress_chars("=> "));
@@ -60,10 +60,11 @@ impl RenderObserver for Reporter {
                 (Some(n), _) => {
                     b.set_length(n);
                     b.set_position(p.passes);
+                    b.set_message(format!("({} spp)", p.passes * p.samples_per_pass));
                 }
                 (None, Some(_)) => {
                     b.set_position(p.elapsed.as_millis() as u64);
-                    b.set_message(format!("{} spp", p.passes));
+                    b.set_message(describe_samples(p.passes, p.samples_per_pass));
                 }
                 _ => {}
             }
@@ -79,14 +80,14 @@ impl RenderObserver for Reporter {
                 self.last_line = Some(Instant::now());
                 match p.planned {
                     Some(n) => eprintln!(
-                        "radiant: {}/{} spp, {:.1} s",
+                        "radiant: {}/{n} passes ({} spp), {:.1} s",
                         p.passes,
-                        n,
+                        p.passes * p.samples_per_pass,
                         p.elapsed.as_secs_f64()
                     ),
                     None => eprintln!(
-                        "radiant: {} spp, {:.1} s",
-                        p.passes,
+                        "radiant: {}, {:.1} s",
+                        describe_samples(p.passes, p.samples_per_pass),
                         p.elapsed.as_secs_f64()
                     ),
                 }

@@ -191,11 +191,11 @@ pub fn render_command(args: RenderArgs) -> Result<ExitCode> {
     let s = &result.stats;
     let (w, h) = (result.film.width(), result.film.height());
     eprintln!(
-        "radiant: {} ({w}x{h}) with {}/{}: {} spp in {:.2} s",
+        "radiant: {} ({w}x{h}) with {}/{}: {} in {:.2} s",
         scene.name(),
         settings.integrator.name(),
         settings.sampler.name(),
-        s.passes,
+        radiant::render::describe_samples(s.passes, s.samples_per_pass),
         s.seconds
     );
     if let Some(path) = &args.resume {

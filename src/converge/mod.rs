@@ -4,7 +4,7 @@
 //! snapshots of the film at doubling render times B/64, …, B/2, B, measures each against a
 //! reference ([`metrics`]: RMSE, RMSE outside the directly seen emitters, relMSE, mean signed and
 //! maximum error), fits the log-log slope of every curve ([`fit`]), and writes a CSV, log-log
-//! plots (SVG with labels, PNG without text) and a Markdown summary ([`report`], [`plot`]).
+//! plots (SVG and PNG, both labelled) and a Markdown summary ([`report`], [`plot`]).
 //! `radiant reference` renders the reference, resumably (the `reference` module).
 //!
 //! Decisions:

@@ -1,11 +1,7 @@
 //! Log-log plots of error against render time, one line per method (plotters).
 //!
-//! The SVG carries everything: title, axis labels, tick labels, legend. The PNG carries the same
-//! frame, grid, lines and points but no text at all: plotters draws text in bitmaps only through a
-//! font engine (its `ttf`/`ab_glyph` features), which this build leaves out to keep the
-//! dependency small, and without one it cannot render glyphs. The PNG's grid lines sit at the
-//! same ticks as the SVG's labelled ones and its colours follow the same order (the legend is in
-//! the SVG and the summary), so the PNG is a thumbnail, the SVG the figure.
+//! The SVG and the PNG carry the same figure: title, axis labels, tick labels, legend. The PNG's
+//! text is drawn with the font embedded at build time ([`crate::figures::plot::ensure_plot_font`]).
 
 use super::run::{Curve, Metric};
 use crate::error::{Error, Result};
@@ -56,37 +52,30 @@ fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     curves: &[Curve],
     metric: Metric,
-    text: bool,
 ) -> std::result::Result<(), String> {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     root.fill(&WHITE).map_err(e)?;
     let ((x0, x1), (y0, y1)) = ranges(curves, metric);
-    let mut builder = ChartBuilder::on(root);
-    builder.margin(if text { 12 } else { 8 });
-    if text {
-        builder
-            .caption(
-                format!("{} against render time", metric.title()),
-                ("sans-serif", 18),
-            )
-            .x_label_area_size(42)
-            .y_label_area_size(72);
-    }
-    let mut chart = builder
+    let mut chart = ChartBuilder::on(root)
+        .margin(12)
+        .caption(
+            format!("{} against render time", metric.title()),
+            ("sans-serif", 18),
+        )
+        .x_label_area_size(42)
+        .y_label_area_size(72)
         .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
         .map_err(e)?;
-    {
-        let mut mesh = chart.configure_mesh();
-        mesh.light_line_style(RGBColor(235, 235, 235))
-            .bold_line_style(RGBColor(200, 200, 200));
-        if text {
-            mesh.x_desc("render time [s]")
-                .y_desc(metric.name())
-                .x_label_formatter(&|v| format!("{v:.3}"))
-                .y_label_formatter(&|v| format!("{v:.1e}"));
-        }
-        mesh.draw().map_err(e)?;
-    }
+    chart
+        .configure_mesh()
+        .light_line_style(RGBColor(235, 235, 235))
+        .bold_line_style(RGBColor(200, 200, 200))
+        .x_desc("render time [s]")
+        .y_desc(metric.name())
+        .x_label_formatter(&|v| format!("{v:.3}"))
+        .y_label_formatter(&|v| format!("{v:.1e}"))
+        .draw()
+        .map_err(e)?;
     chart
         .plotting_area()
         .draw(&Rectangle::new(
@@ -101,28 +90,23 @@ fn draw<DB: DrawingBackend>(
             .into_iter()
             .filter(|(x, y)| x.is_finite() && y.is_finite() && *x > 0.0 && *y > 0.0)
             .collect();
-        let series = chart
+        chart
             .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
-            .map_err(e)?;
-        if text {
-            series.label(curve.method.label()).legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
-            });
-        }
+            .map_err(e)?
+            .label(curve.method.label())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
         chart
             .draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.filled())))
             .map_err(e)?;
     }
-    if text {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()
-            .map_err(e)?;
-    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(e)?;
     root.present().map_err(e)
 }
 
@@ -131,24 +115,26 @@ fn draw<DB: DrawingBackend>(
 /// # Errors
 /// Drawing fails (not expected for finite input).
 pub fn svg(curves: &[Curve], metric: Metric, size: (u32, u32)) -> Result<String> {
+    crate::figures::plot::ensure_plot_font()?;
     let mut out = String::new();
     {
         let root = SVGBackend::with_string(&mut out, size).into_drawing_area();
-        draw(&root, curves, metric, true)
+        draw(&root, curves, metric)
             .map_err(|m| Error::Settings(format!("cannot draw the {} plot: {m}", metric.name())))?;
     }
     Ok(out)
 }
 
-/// The plot of `metric` for `curves` as 8-bit RGB pixels, row-major, without text.
+/// The plot of `metric` for `curves` as 8-bit RGB pixels, row-major, with the SVG's text.
 ///
 /// # Errors
 /// Drawing fails (not expected for finite input).
 pub fn rgb(curves: &[Curve], metric: Metric, size: (u32, u32)) -> Result<Vec<u8>> {
+    crate::figures::plot::ensure_plot_font()?;
     let mut buf = vec![0u8; size.0 as usize * size.1 as usize * 3];
     {
         let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
-        draw(&root, curves, metric, false)
+        draw(&root, curves, metric)
             .map_err(|m| Error::Settings(format!("cannot draw the {} plot: {m}", metric.name())))?;
     }
     Ok(buf)

@@ -370,7 +370,8 @@ fn save(halves: &mut Halves, output: &Path) -> Result<()> {
     let meta = |half: &str, passes: u64| ImageMetadata {
         integrator: halves.progress.integrator.clone(),
         sampler: halves.progress.sampler.clone(),
-        samples: passes,
+        samples: passes, // the path tracer: one sample per pixel per pass
+        passes,
         seconds: halves.progress.seconds,
         seed: halves.progress.seed,
         scene: halves.progress.scene.clone(),
@@ -416,7 +417,8 @@ fn write_mean(halves: &Halves, output: &Path) -> Result<()> {
     let meta = ImageMetadata {
         integrator: p.integrator.clone(),
         sampler: p.sampler.clone(),
-        samples: p.passes(),
+        samples: p.passes(), // the path tracer: one sample per pixel per pass
+        passes: p.passes(),
         seconds: p.seconds,
         seed: p.seed,
         scene: p.scene.clone(),

@@ -340,7 +340,7 @@ impl ConvergenceStudy {
             .find(|c| c.kind == kind && c.integrand == integrand)
     }
 
-    /// `convergence-<integrand>.png` (no text) and `.svg` (labelled), one log-log plot each.
+    /// `convergence-<integrand>.png` and `.svg` (both labelled), one log-log plot each.
     ///
     /// # Errors
     /// A file cannot be written.

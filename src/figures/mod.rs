@@ -21,8 +21,8 @@
 //! dimensions as the path tracer), and the light integrands use the real
 //! [`crate::light::Light::sample_li`], so the figures measure what the renderer does, not a
 //! separate model of it. Pictures are PNG (the `png` crate); plots are drawn with `plotters`:
-//! PNG without text (its bitmap backend has no font without extra dependencies) and SVG with
-//! axis labels. Left out: error images per pixel, and timing (equal sample count, not equal time,
+//! PNG and SVG alike with title, axis labels, ticks and legend (the PNG's text in the embedded
+//! DejaVu Sans, see [`plot`]). Left out: error images per pixel, and timing (equal sample count, not equal time,
 //! is the talk's comparison).
 
 pub mod convergence;

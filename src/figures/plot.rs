@@ -2,10 +2,12 @@
 //! `plotters`.
 //!
 //! Decision: every plot is drawn by one generic function over the drawing backend, twice: into
-//! an SVG with title, axis labels and legend (SVG text needs no font), and into an RGB buffer
-//! encoded as PNG without any text (the bitmap backend would need a font crate to draw text;
-//! the PNG's colours are listed in `figures.md`). Left out: error bars (the tables carry the
-//! numbers).
+//! an SVG and into an RGB buffer encoded as PNG, both with title, axis labels, tick labels and
+//! legend. The bitmap backend draws text through plotters' `ab_glyph` feature with DejaVu Sans,
+//! embedded at build time from Debian's `fonts-dejavu-core` (see build.rs; licence notice in
+//! [`PLOT_FONT_NOTICE`]), registered as "sans-serif" by [`ensure_plot_font`] before any plot is
+//! drawn (the SVG backend measures its text with the same font). Left out: error bars (the
+//! tables carry the numbers).
 
 use super::write_png_rgb8;
 use crate::error::{Error, Result};
@@ -14,6 +16,31 @@ use glam::Vec2;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
+
+/// DejaVu Sans (TrueType), the font of every plot's text.
+static PLOT_FONT: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/plot-font.ttf"));
+
+/// The copyright and licence notice of the embedded plot font (DejaVu Sans: the Bitstream Vera
+/// licence, DejaVu's changes in the public domain), which its licence asks copies to carry.
+pub const PLOT_FONT_NOTICE: &str = include_str!(concat!(env!("OUT_DIR"), "/plot-font-notice.txt"));
+
+/// Registers the embedded font as plotters' "sans-serif" (once per process).
+///
+/// # Errors
+/// The embedded file is not a font plotters can read (a wrong `RADIANT_PLOT_FONT` at build time).
+pub fn ensure_plot_font() -> Result<()> {
+    static REGISTERED: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    let ok = *REGISTERED.get_or_init(|| {
+        plotters::style::register_font("sans-serif", FontStyle::Normal, PLOT_FONT).is_ok()
+    });
+    if ok {
+        Ok(())
+    } else {
+        Err(Error::Settings(
+            "the plot font embedded at build time is not a readable TrueType font".into(),
+        ))
+    }
+}
 
 /// One curve of a plot.
 #[derive(Clone, Debug)]
@@ -41,7 +68,7 @@ pub fn kind_color(kind: SamplerKind) -> RGBColor {
 /// Plot size in pixels.
 const PLOT_SIZE: (u32, u32) = (800, 560);
 
-/// Writes `<stem>.svg` (labelled) and `<stem>.png` (no text) with `series` on log-log axes.
+/// Writes `<stem>.svg` and `<stem>.png`, both labelled, with `series` on log-log axes.
 ///
 /// # Errors
 /// No positive points, or a file cannot be written.
@@ -52,6 +79,7 @@ pub fn log_log_plot(
     y_label: &str,
     series: &[Series],
 ) -> Result<()> {
+    ensure_plot_font()?;
     let svg_path = stem.with_extension("svg");
     let png_path = stem.with_extension("png");
     let positive = series
@@ -78,7 +106,7 @@ pub fn log_log_plot(
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, PLOT_SIZE).into_drawing_area();
-        draw_log_log(&root, ranges, Some((title, x_label, y_label)), series)
+        draw_log_log(&root, ranges, (title, x_label, y_label), series)
             .and_then(|_| root.present())
             .map_err(|e| plot_error(&svg_path, e))?;
     }
@@ -87,7 +115,7 @@ pub fn log_log_plot(
     let mut buffer = vec![0u8; 3 * w as usize * h as usize];
     {
         let root = BitMapBackend::with_buffer(&mut buffer, PLOT_SIZE).into_drawing_area();
-        draw_log_log(&root, ranges, None, series)
+        draw_log_log(&root, ranges, (title, x_label, y_label), series)
             .and_then(|_| root.present())
             .map_err(|e| plot_error(&png_path, e))?;
     }
@@ -105,50 +133,27 @@ fn plot_error(path: &Path, e: impl std::fmt::Display) -> Error {
 /// Ranges `(x0, x1, y0, y1)`, all positive.
 type Ranges = (f64, f64, f64, f64);
 
-/// Draws the plot; `text = Some((title, x label, y label))` adds text, a mesh and a legend,
-/// `None` draws a decade grid and the curves only.
+/// Draws the plot with its `(title, x label, y label)`, ticks, grid and legend.
 fn draw_log_log<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     (x0, x1, y0, y1): Ranges,
-    text: Option<(&str, &str, &str)>,
+    (title, x_label, y_label): (&str, &str, &str),
     series: &[Series],
 ) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     root.fill(&WHITE)?;
-    let mut builder = ChartBuilder::on(root);
-    builder.margin(20);
-    if let Some((title, _, _)) = text {
-        builder
-            .caption(title, ("sans-serif", 20))
-            .x_label_area_size(45)
-            .y_label_area_size(75);
-    }
-    let mut chart = builder.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?;
-    let grey = RGBColor(215, 215, 215);
-    if let Some((_, x_label, y_label)) = text {
-        chart
-            .configure_mesh()
-            .x_desc(x_label)
-            .y_desc(y_label)
-            .y_label_formatter(&|v| format!("{v:.0e}"))
-            .x_label_formatter(&|v| format!("{v:.0}"))
-            .draw()?;
-    } else {
-        // Powers of 2 on x (the sample counts), powers of 10 on y.
-        let mut x = 2f64.powf(x0.log2().ceil());
-        while x <= x1 {
-            chart.draw_series(LineSeries::new([(x, y0), (x, y1)], grey))?;
-            x *= 2.0;
-        }
-        let mut y = y0;
-        while y <= y1 * 1.0001 {
-            chart.draw_series(LineSeries::new([(x0, y), (x1, y)], grey))?;
-            y *= 10.0;
-        }
-        chart.draw_series(LineSeries::new(
-            [(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)],
-            BLACK,
-        ))?;
-    }
+    let mut chart = ChartBuilder::on(root)
+        .margin(20)
+        .caption(title, ("sans-serif", 20))
+        .x_label_area_size(45)
+        .y_label_area_size(75)
+        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .x_label_formatter(&|v| format!("{v:.0}"))
+        .draw()?;
     for s in series {
         let color = s.color;
         let points: Vec<(f64, f64)> = s
@@ -157,21 +162,18 @@ fn draw_log_log<DB: DrawingBackend>(
             .copied()
             .filter(|(x, y)| *x > 0.0 && *y > 0.0)
             .collect();
-        let line = chart.draw_series(LineSeries::new(points.clone(), color.stroke_width(2)))?;
-        if text.is_some() {
-            line.label(s.label.clone())
-                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color));
-        }
+        chart
+            .draw_series(LineSeries::new(points.clone(), color.stroke_width(2)))?
+            .label(s.label.clone())
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color));
         chart.draw_series(points.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
     }
-    if text.is_some() {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()?;
-    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()?;
     Ok(())
 }
 

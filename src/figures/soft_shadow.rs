@@ -101,6 +101,7 @@ pub fn soft_shadow_scene_description(resolution: (u32, u32)) -> SceneDescription
         },
         resolution,
         render: RenderDefaults::default(),
+        textures: Vec::new(),
         stats: LoadStats {
             triangles: mesh.triangles.len(),
             vertices: mesh.positions.len(),

@@ -2,7 +2,8 @@
 //! references.
 //!
 //! Header attributes: `software` (radiant and its version), `comments` (one line describing the
-//! render), and `radiant.*` attributes — integrator, sampler, samples, seconds, seed, scene — plus
+//! render), and `radiant.*` attributes — integrator, sampler, passes, samples (per pixel: passes ×
+//! camera samples per pass), seconds, seed, scene — plus
 //! pbrt's `renderTimeSeconds` / `samplesPerPixel` so other tools read them too. Every file is
 //! written to a temporary name in the target folder and renamed into place, so an interrupted run
 //! never leaves a truncated image behind.
@@ -23,8 +24,10 @@ pub struct ImageMetadata {
     pub integrator: String,
     /// Sampler name.
     pub sampler: String,
-    /// Samples per pixel (= passes) accumulated.
+    /// Camera samples per pixel accumulated: passes × samples per pass.
     pub samples: u64,
+    /// Passes accumulated (for the path tracer equal to `samples`).
+    pub passes: u64,
     /// Wall-clock seconds of rendering, scene loading excluded.
     pub seconds: f64,
     /// The render's seed.
@@ -101,8 +104,14 @@ pub fn write_exr(path: &Path, image: &Image, meta: &ImageMetadata) -> Result<()>
     attributes.software_name = Some(Text::from(concat!("radiant ", env!("CARGO_PKG_VERSION"))));
     attributes.comments = Some(Text::from(
         format!(
-            "{} render of {}: {} samples per pixel, {:.3} s, sampler {}, seed {}",
-            meta.integrator, meta.scene, meta.samples, meta.seconds, meta.sampler, meta.seed
+            "{} render of {}: {} passes, {} samples per pixel, {:.3} s, sampler {}, seed {}",
+            meta.integrator,
+            meta.scene,
+            meta.passes,
+            meta.samples,
+            meta.seconds,
+            meta.sampler,
+            meta.seed
         )
         .as_str(),
     ));
@@ -113,6 +122,7 @@ pub fn write_exr(path: &Path, image: &Image, meta: &ImageMetadata) -> Result<()>
     put("radiant.integrator", text(&meta.integrator));
     put("radiant.sampler", text(&meta.sampler));
     put("radiant.samples", text(&meta.samples.to_string()));
+    put("radiant.passes", text(&meta.passes.to_string()));
     put("radiant.seconds", AttributeValue::F64(meta.seconds));
     put("radiant.seed", text(&meta.seed.to_string()));
     put("radiant.scene", text(&meta.scene));
@@ -184,6 +194,7 @@ mod tests {
         let meta = ImageMetadata {
             integrator: "path".into(),
             samples: 4,
+            passes: 4,
             ..Default::default()
         };
         write_exr(&path, &img, &meta).unwrap();

@@ -320,7 +320,7 @@ impl InstantRadiosity {
             // ---- one direction ω ~ f_r|cos|/p for the residual and the specular gather ---------
             let (u_lobe, u_dir, u_roulette) = vertex_samples(stream, depth);
             depth += 1;
-            let bsdf = &scene.material(y.material).bsdf;
+            let bsdf = &scene.bsdf_at(&y);
             let frame = Frame::from_normal(y.ns);
             let Some(bs) = bsdf.sample(frame.to_local(wo), u_lobe, u_dir, TransportMode::Radiance)
             else {
@@ -419,10 +419,12 @@ impl InstantRadiosity {
             let (u_lobe, u_dir, u_roulette) = vertex_samples(stream, *depth);
             *depth += 1;
             let frame = Frame::from_normal(h.ns);
-            let bs =
-                material
-                    .bsdf
-                    .sample(frame.to_local(wo), u_lobe, u_dir, TransportMode::Radiance)?;
+            let bs = scene.bsdf_at(&h).sample(
+                frame.to_local(wo),
+                u_lobe,
+                u_dir,
+                TransportMode::Radiance,
+            )?;
             let q = (chain * bs.weight).max_element().min(1.0);
             if !(q > 0.0) || u_roulette >= q {
                 return Some((chain, emitted, None, wo));
@@ -450,7 +452,7 @@ impl InstantRadiosity {
         counts: &mut RayCounts,
     ) -> Vec3 {
         let scale = pass.subsets() as f32;
-        let bsdf = &scene.material(y.material).bsdf;
+        let bsdf = &scene.bsdf_at(y);
         let frame = Frame::from_normal(y.ns);
         let wo_local = frame.to_local(wo);
         let side = wo.dot(y.ng);
@@ -568,17 +570,13 @@ impl InstantRadiosity {
                     (e, (-w).dot(vpl.frame.n), true)
                 }
             }
-            (None, VplKind::Surface { material, wi }) => {
+            (None, VplKind::Surface { bsdf, wi }) => {
                 // A VPL lights only the side of its surface the light arrived on: no leaks.
                 if (-w).dot(vpl.ng) * wi.dot(vpl.ng) <= 0.0 {
                     return None;
                 }
                 let f = &vpl.frame;
-                let fv = scene.material(material).bsdf.eval(
-                    f.to_local(-w),
-                    f.to_local(wi),
-                    TransportMode::Radiance,
-                );
+                let fv = bsdf.eval(f.to_local(-w), f.to_local(wi), TransportMode::Radiance);
                 (vpl.flux * fv, (-w).dot(f.n), true)
             }
         };
@@ -723,7 +721,7 @@ mod tests {
                 .generate_ray(glam::Vec2::new(4.0, 6.0))
                 .dir
                 .normalize();
-            let bsdf = &scene.material(y.material).bsdf;
+            let bsdf = &scene.bsdf_at(&y);
             let frame = Frame::from_normal(y.ns);
             let side = wo.dot(y.ng);
             let n = if side > 0.0 { y.ng } else { -y.ng };
@@ -736,7 +734,7 @@ mod tests {
                     facing,
                     Vec3::ONE,
                     VplKind::Surface {
-                        material: y.material,
+                        bsdf: *bsdf,
                         wi: facing,
                     },
                 );

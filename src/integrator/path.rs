@@ -128,7 +128,7 @@ impl PathTracer {
             let u_direction = stream.next_2d();
             let u_roulette = stream.next_1d();
 
-            let bsdf = &material.bsdf;
+            let bsdf = &scene.bsdf_at(&hit);
             let frame = Frame::from_normal(hit.ns);
             let wo = frame.to_local(wo_world);
 

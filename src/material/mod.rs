@@ -4,10 +4,11 @@
 //! stored, not flipped toward the viewer); `wo` and `wi` point away from the surface and each BSDF
 //! handles the two sides itself. Reflected radiance is `L_o = ∫ f_s(wo, wi) L_i(wi) |cos θi| dωi`.
 //!
-//! MTL mapping ([`Material::from_params`]): `Kd` diffuse albedo ([`Diffuse`]); `Ks > 0` with
-//! `Ns` adds an energy-conserving normalised modified Phong lobe ([`Glossy`]); `illum 3`/`5` a
-//! perfect mirror tinted by `Ks` ([`Mirror`]); `illum 7` a smooth dielectric of index `Ni`
-//! ([`Dielectric`]); `Ke` emitted radiance (the light module makes each emissive triangle a
+//! MTL mapping ([`Material::from_params`], a table of every `illum`): `Kd` diffuse albedo
+//! ([`Diffuse`]); `Ks > 0` with `Ns` adds an energy-conserving normalised modified Phong lobe
+//! ([`Glossy`]); `illum 3`/`5`/`8` a perfect mirror tinted by `Ks` ([`Mirror`]); `illum 6`/`7` a
+//! smooth dielectric of index `Ni` ([`Dielectric`]); texture maps multiply Kd, Ks and Ns
+//! ([`MaterialMaps`], [`Material::bsdf_at`]); `Ke` emitted radiance (the light module makes each emissive triangle a
 //! one-sided area light).
 //!
 //! Decisions, and why:
@@ -22,7 +23,7 @@
 //! - Transport mode only matters for refraction (radiance scaled by 1/η², importance not).
 //!   Diffuse and Phong are symmetric, so light paths (VPLs) use the same `eval`.
 //!
-//! Left out deliberately: textures, Fresnel on mirrors and on the Phong lobe, rough dielectrics,
+//! Left out deliberately: textured emission and bump maps, Fresnel on mirrors and on the Phong lobe, rough dielectrics,
 //! coloured glass (`Tf`), and the shading-normal correction of importance transport (a
 //! geometric matter for the integrator, which knows both normals).
 
@@ -46,6 +47,53 @@ pub struct MaterialParams {
     pub ni: f32,
     /// `illum`: illumination model (3 and 5 mirror, 7 dielectric, others diffuse/glossy).
     pub illum: u32,
+    /// Texture maps (`map_Kd`, `map_Ks`, `map_Ns`, `map_d`), none by default.
+    pub maps: MaterialMaps,
+}
+
+/// The texture maps of a material; each multiplies the value it belongs to.
+///
+/// - `kd`: Kd (diffuse albedo) ⊙ texture colour; `ks`: Ks (glossy or mirror tint) ⊙ texture
+///   colour; `ns`: Ns × the map's scalar. Texture values are clamped to [0, 1], so a textured
+///   material conserves energy whenever the untextured one does.
+/// - `cutout`: an alpha cut-out (`map_d`, glTF alpha MASK/BLEND): where the opacity is below the
+///   cutoff the surface does not exist for any ray (handled where rays are traced, in
+///   [`crate::scene::Scene::intersect`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MaterialMaps {
+    /// Diffuse albedo map.
+    pub kd: Option<TextureMap>,
+    /// Specular albedo (or mirror tint) map.
+    pub ks: Option<TextureMap>,
+    /// Phong exponent map (a factor on Ns).
+    pub ns: Option<TextureMap>,
+    /// Opacity for cut-outs.
+    pub cutout: Option<Cutout>,
+}
+
+/// An alpha cut-out: the surface exists where `factor × map(uv) ≥ cutoff`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cutout {
+    /// The opacity map.
+    pub map: TextureMap,
+    /// A constant factor on the map's value (glTF's base colour alpha; 1 for MTL).
+    pub factor: f32,
+    /// The opacity below which the surface is cut away (0.5 for MTL; glTF's `alphaCutoff`).
+    pub cutoff: f32,
+}
+
+impl Cutout {
+    /// True when the surface is present at `uv`.
+    pub fn opaque_at(&self, textures: &[Texture], uv: Vec2) -> bool {
+        self.factor * self.map.scalar(textures, uv) >= self.cutoff
+    }
+}
+
+impl MaterialMaps {
+    /// True when some map changes the BSDF (cut-outs do not).
+    pub fn changes_bsdf(&self) -> bool {
+        self.kd.is_some() || self.ks.is_some() || self.ns.is_some()
+    }
 }
 
 impl Default for MaterialParams {
@@ -58,6 +106,7 @@ impl Default for MaterialParams {
             ke: Vec3::ZERO,
             ni: 1.5,
             illum: 2,
+            maps: MaterialMaps::default(),
         }
     }
 }
@@ -81,6 +130,7 @@ pub use diffuse::Diffuse;
 pub use glossy::Glossy;
 pub use mirror::Mirror;
 
+use crate::texture::{Texture, TextureMap};
 use glam::Vec2;
 
 /// Which quantity a path carries, for the (few) BSDFs that are not symmetric.
@@ -133,6 +183,8 @@ pub struct Material {
     pub bsdf: Bsdf,
     /// Emitted radiance `Ke` (zero for non-emitters).
     pub emission: Vec3,
+    /// Texture maps; [`Material::bsdf_at`] applies them.
+    pub maps: MaterialMaps,
 }
 
 /// Largest `Ns` accepted. Far beyond any mirror-like lobe a scene needs; above it the lobe is
@@ -164,10 +216,17 @@ impl Material {
     /// Builds the material an MTL entry describes (mapping in the module doc of
     /// [`crate::material`] and below); `Err` says what is wrong, the loader adds file and line.
     ///
-    /// - `illum 3`, `illum 5`: [`Mirror`] tinted by `Ks` (Kd ignored: a perfect mirror has no
-    ///   diffuse part here).
-    /// - `illum 7`: [`Dielectric`] with index `Ni` (colourless; Kd and Ks ignored).
-    /// - otherwise `Ks > 0`: [`Glossy`] with `Kd`, `Ks`, `Ns`; else [`Diffuse`] with `Kd`.
+    /// Every MTL illumination model, and what radiant makes of it:
+    ///
+    /// | illum | MTL meaning | radiant |
+    /// |---|---|---|
+    /// | 0, 1 | colour; ambient + diffuse | Kd (and a Phong lobe if Ks > 0, as for 2: exporters write 1 with a Ks they mean) |
+    /// | 2 | + highlight | [`Diffuse`] `Kd`, or [`Glossy`] `Kd`, `Ks`, `Ns` when Ks > 0 |
+    /// | 3, 8 | + ray-traced reflection (8: reflection without ray tracing, the same in a ray tracer) | [`Mirror`] tinted by `Ks` (Kd ignored) |
+    /// | 4, 9 | glass look by dissolve, with or without ray-traced reflection | as 2: radiant has no dissolve transparency (`d`, `Tr` are ignored); write 7 for glass |
+    /// | 5 | Fresnel reflection | [`Mirror`] tinted by `Ks` (no Fresnel on mirrors) |
+    /// | 6, 7 | refraction (6 without, 7 with Fresnel) | [`Dielectric`] of index `Ni` (colourless; Kd and Ks ignored) |
+    /// | 10 | shadows on invisible surfaces | as 2 |
     ///
     /// Energy: Kd + Ks ≤ 1 per channel. A sum up to 1 + [`ENERGY_RESCALE_TOLERANCE`] is scaled
     /// down in that channel (ratio kept), a larger one is an error. See
@@ -182,7 +241,7 @@ impl Material {
         check_colour("Ke (emitted radiance)", p.ke, f32::MAX)?;
         let mut note = None;
         let bsdf = match p.illum {
-            3 | 5 => {
+            3 | 5 | 8 => {
                 check_colour("Ks (mirror tint)", p.ks, 1.0)?;
                 if p.ks.max_element() <= 0.0 {
                     return Err(format!(
@@ -193,7 +252,7 @@ impl Material {
                 }
                 Bsdf::Mirror(Mirror::new(p.ks))
             }
-            7 => {
+            6 | 7 => {
                 if !(p.ni.is_finite() && p.ni > 0.0) {
                     return Err(format!(
                         "Ni (index of refraction) must be positive and finite, got {}",
@@ -239,8 +298,8 @@ impl Material {
             }
             other => {
                 return Err(format!(
-                    "illum {other} is not an MTL illumination model (0 to 10; radiant uses 3/5 \
-                     mirror, 7 glass, others diffuse or glossy)"
+                    "illum {other} is not an MTL illumination model (0 to 10; radiant uses 3/5/8 \
+                     mirror, 6/7 glass, others diffuse or glossy)"
                 ))
             }
         };
@@ -249,9 +308,32 @@ impl Material {
                 name: p.name.clone(),
                 bsdf,
                 emission: p.ke,
+                maps: p.maps,
             },
             note,
         ))
+    }
+
+    /// The BSDF at texture coordinates `uv`: [`Material::bsdf`] with every map applied (Kd, Ks
+    /// and Ns multiplied by their texture values). Untextured materials return `bsdf` itself.
+    pub fn bsdf_at(&self, uv: Vec2, textures: &[Texture]) -> Bsdf {
+        let m = &self.maps;
+        if !m.changes_bsdf() {
+            return self.bsdf;
+        }
+        let colour =
+            |map: Option<TextureMap>, c: Vec3| map.map_or(c, |t| c * t.colour(textures, uv));
+        match self.bsdf {
+            Bsdf::Diffuse(d) => Bsdf::Diffuse(Diffuse::new(colour(m.kd, d.albedo))),
+            Bsdf::Glossy(g) => {
+                let ns = m.ns.map_or(g.exponent, |t| {
+                    g.exponent * t.scalar(textures, uv).clamp(0.0, 1.0)
+                });
+                Bsdf::Glossy(Glossy::new(colour(m.kd, g.kd), colour(m.ks, g.ks), ns))
+            }
+            Bsdf::Mirror(r) => Bsdf::Mirror(Mirror::new(colour(m.ks, r.tint))),
+            d @ Bsdf::Dielectric(_) => d,
+        }
     }
 
     /// True when the material emits light (any channel of `Ke` positive).

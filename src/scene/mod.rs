@@ -21,8 +21,9 @@ use crate::embree::{Accel, BuildOptions, Device, SceneBuilder};
 use crate::error::{Error, Result};
 use crate::geometry::Ray;
 use crate::light::LightSet;
-use crate::material::Material;
-use glam::{DVec3, Vec3};
+use crate::material::{Bsdf, Material};
+use crate::texture::Texture;
+use glam::{DVec3, Vec2, Vec3};
 use std::path::{Path, PathBuf};
 
 /// A point where a ray met a surface.
@@ -40,6 +41,8 @@ pub struct SurfaceHit {
     pub triangle: u32,
     /// Material index.
     pub material: u32,
+    /// Interpolated texture coordinates (v up; zero where the mesh has none).
+    pub uv: Vec2,
 }
 
 /// What a scene contains, so that the renderer pays only for features it uses.
@@ -64,6 +67,10 @@ pub struct Scene {
     /// Unit geometric normal per triangle.
     normals: Vec<Vec3>,
     materials: Vec<Material>,
+    /// Decoded textures, indexed by the materials' maps.
+    textures: Vec<Texture>,
+    /// Some material has an alpha cut-out: hits must be checked against it.
+    cutouts: bool,
     /// World position of the scene's coordinate origin (see [`Scene::origin`]).
     origin: Vec3,
     lights: LightSet,
@@ -111,6 +118,7 @@ impl Scene {
             materials,
             mut point_lights,
             mut spot_lights,
+            textures,
             stats,
         } = desc;
         let origin = recentring_origin(&mesh.positions);
@@ -142,6 +150,35 @@ impl Scene {
             built.push(material);
         }
         let materials = built;
+        if let Some((m, map)) = materials.iter().find_map(|m| {
+            [
+                m.maps.kd,
+                m.maps.ks,
+                m.maps.ns,
+                m.maps.cutout.map(|c| c.map),
+            ]
+            .into_iter()
+            .flatten()
+            .find(|t| t.texture as usize >= textures.len())
+            .map(|t| (m, t))
+        }) {
+            return Err(Error::Scene(format!(
+                "material \"{}\": texture index {} out of range ({} textures)",
+                m.name,
+                map.texture,
+                textures.len()
+            )));
+        }
+        if let Some(uv) = &mesh.uvs {
+            if uv.len() != mesh.positions.len() {
+                return Err(Error::Scene(format!(
+                    "{} vertices but {} texture coordinates",
+                    mesh.positions.len(),
+                    uv.len()
+                )));
+            }
+        }
+        let cutouts = materials.iter().any(|m| m.maps.cutout.is_some());
         if mesh.material.len() != mesh.triangles.len() {
             return Err(Error::Scene(format!(
                 "{} triangles but {} per-triangle materials",
@@ -203,6 +240,8 @@ impl Scene {
             mesh,
             normals,
             materials,
+            textures,
+            cutouts,
             lights,
             accel,
             features,
@@ -211,10 +250,13 @@ impl Scene {
         })
     }
 
-    /// Closest surface hit along `ray`.
+    /// Closest surface hit along `ray`. Surfaces cut away by an alpha map (`map_d`, glTF MASK)
+    /// are passed through: the ray continues from the far side of the cut-out hit, until it
+    /// meets an opaque point or leaves its segment.
     pub fn intersect(&self, ray: &Ray) -> Option<SurfaceHit> {
         let hit = self.accel.intersect(ray)?;
-        Some(self.surface_hit(ray, hit.prim_id, hit.u, hit.v, hit.t))
+        let first = self.surface_hit(ray, hit.prim_id, hit.u, hit.v, hit.t);
+        self.resolve_cutouts(ray, first)
     }
 
     /// Closest hits of many rays (batched through Embree where that is faster).
@@ -222,18 +264,81 @@ impl Scene {
         let mut raw = vec![None; rays.len()];
         self.accel.intersect_batch(rays, &mut raw);
         for ((out, h), ray) in hits.iter_mut().zip(raw).zip(rays) {
-            *out = h.map(|h| self.surface_hit(ray, h.prim_id, h.u, h.v, h.t));
+            *out = h.and_then(|h| {
+                let first = self.surface_hit(ray, h.prim_id, h.u, h.v, h.t);
+                self.resolve_cutouts(ray, first)
+            });
         }
     }
 
-    /// True when something lies on `ray`'s segment.
+    /// True when something lies on `ray`'s segment (cut-away parts of surfaces do not count).
     pub fn occluded(&self, ray: &Ray) -> bool {
-        self.accel.occluded(ray)
+        if self.cutouts {
+            self.intersect(ray).is_some()
+        } else {
+            self.accel.occluded(ray)
+        }
     }
 
     /// Occlusion of many segments.
     pub fn occluded_batch(&self, rays: &[Ray], occluded: &mut [bool]) {
-        self.accel.occluded_batch(rays, occluded)
+        if self.cutouts {
+            for (o, ray) in occluded.iter_mut().zip(rays) {
+                *o = self.intersect(ray).is_some();
+            }
+        } else {
+            self.accel.occluded_batch(rays, occluded)
+        }
+    }
+
+    /// The BSDF at a hit: the material's, with its texture maps evaluated at the hit's `uv`.
+    /// Every BSDF evaluation of the integrators goes through here, so textures act alike on
+    /// camera paths, light paths (VPLs), residual and specular-gather rays.
+    pub fn bsdf_at(&self, hit: &SurfaceHit) -> Bsdf {
+        self.materials[hit.material as usize].bsdf_at(hit.uv, &self.textures)
+    }
+
+    /// The decoded textures.
+    pub fn textures(&self) -> &[Texture] {
+        &self.textures
+    }
+
+    /// True when the surface of `hit` is cut away there by its material's alpha map.
+    fn cut_away(&self, hit: &SurfaceHit) -> bool {
+        self.materials[hit.material as usize]
+            .maps
+            .cutout
+            .is_some_and(|c| !c.opaque_at(&self.textures, hit.uv))
+    }
+
+    /// Follows `ray` through cut-away hits, starting at its first hit. Each continuation leaves
+    /// the cut-away point on the far side of its surface (the same offsets as every other ray),
+    /// so it cannot meet that triangle again; the loop is bounded by the triangle count.
+    fn resolve_cutouts(&self, ray: &Ray, mut hit: SurfaceHit) -> Option<SurfaceHit> {
+        if !self.cutouts {
+            return Some(hit);
+        }
+        let end = ray.at(ray.t_max.min(f32::MAX));
+        let bounded = ray.t_max.is_finite();
+        for _ in 0..=self.mesh.triangles.len() {
+            if !self.cut_away(&hit) {
+                return Some(hit);
+            }
+            let mut next = Ray::spawn(hit.p, hit.ng, ray.dir);
+            if bounded {
+                // The rest of the segment, in the same units of dir as the original ray.
+                let left = (end - next.origin).dot(ray.dir) / ray.dir.length_squared();
+                if !(left > 0.0) {
+                    return None;
+                }
+                next.t_max = left;
+            }
+            let h = self.accel.intersect(&next)?;
+            let t = hit.t + h.t;
+            hit = self.surface_hit(&next, h.prim_id, h.u, h.v, h.t);
+            hit.t = t;
+        }
+        None
     }
 
     fn surface_hit(&self, _ray: &Ray, prim: u32, u: f32, v: f32, t: f32) -> SurfaceHit {
@@ -255,6 +360,10 @@ impl Scene {
             }
             None => ng,
         };
+        let uv = match &self.mesh.uvs {
+            Some(c) => c[tri[0] as usize] * w + c[tri[1] as usize] * u + c[tri[2] as usize] * v,
+            None => Vec2::ZERO,
+        };
         SurfaceHit {
             p,
             ng,
@@ -262,6 +371,7 @@ impl Scene {
             t,
             triangle: prim,
             material: self.mesh.material[prim as usize],
+            uv,
         }
     }
 

@@ -124,8 +124,7 @@ fn trace_light_path(
         let Some(hit) = scene.intersect(&ray) else {
             return;
         };
-        let material = scene.material(hit.material);
-        let bsdf = &material.bsdf;
+        let bsdf = &scene.bsdf_at(&hit);
         let toward_light = -ray.dir.normalize();
         let frame = Frame::from_normal(hit.ns);
 
@@ -138,7 +137,7 @@ fn trace_light_path(
                 toward_light,
                 beta / n,
                 VplKind::Surface {
-                    material: hit.material,
+                    bsdf: *bsdf,
                     wi: toward_light,
                 },
             ));
@@ -212,7 +211,7 @@ fn splat_to_camera(
     if to_eye.dot(hit.ng) * toward_light.dot(hit.ng) <= 0.0 {
         return;
     }
-    let bsdf = &scene.material(hit.material).bsdf;
+    let bsdf = &scene.bsdf_at(hit);
     let f = bsdf.eval(
         frame.to_local(to_eye),
         frame.to_local(toward_light),

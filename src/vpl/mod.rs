@@ -85,8 +85,8 @@ pub enum VplKind {
     },
     /// On a surface: reflects with the surface's BSDF the light that arrived from `wi`.
     Surface {
-        /// Material index.
-        material: u32,
+        /// The surface's BSDF at the VPL, textures resolved ([`crate::scene::Scene::bsdf_at`]).
+        bsdf: crate::material::Bsdf,
         /// Unit direction toward the previous path vertex (world space).
         wi: Vec3,
     },

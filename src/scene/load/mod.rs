@@ -68,24 +68,33 @@
 //!   `Ke > 0`, or a point or spot light with positive intensity. Both are [`Error::Scene`]
 //!   naming the scene file. Every OBJ must contribute at least one face.
 //!
-//! Left out deliberately: textures (map_* statements are ignored), rotations in `[[mesh]]`
-//! (not needed by any scene yet), free-form OBJ geometry, lines and points.
+//! - **Texture coordinates** ([`TriangleMesh::uvs`]) exist when some file has them; vertices
+//!   of files (or faces) without `vt` get (0, 0), so a textured material on them reads one texel.
+//! - **Textures** ([`LoadedScene::textures`]) are decoded once per file, after a memory check,
+//!   by `textures.rs`; a texture that cannot be read is an error at the line naming it.
+//!
+//! Left out deliberately: rotations in `[[mesh]]` (not needed by any scene yet), free-form OBJ
+//! geometry; lines and points are skipped (they have no area).
 
 pub(crate) mod description;
 #[cfg(test)]
 mod fuzz;
+pub(crate) mod gltf_scene;
 pub(crate) mod mtl;
 pub(crate) mod obj;
 pub(crate) mod resolve;
 #[cfg(test)]
 mod tests;
 pub(crate) mod text;
+pub(crate) mod textures;
 
 use crate::camera::CameraDesc;
 use crate::error::{Error, Location, Result};
 use crate::light::{PointLightDesc, SpotLightDesc};
 use crate::material::MaterialParams;
-use glam::Vec3;
+use crate::texture::Texture;
+use glam::{Vec2, Vec3};
+pub use gltf_scene::LUMENS_PER_WATT;
 use resolve::{DiskResolver, MapResolver, Resolver};
 use std::collections::{BTreeMap, HashSet};
 use std::path::{Path, PathBuf};
@@ -120,6 +129,8 @@ pub struct LoadedScene {
     pub point_lights: Vec<PointLightDesc>,
     /// Spot lights.
     pub spot_lights: Vec<SpotLightDesc>,
+    /// Decoded textures, indexed by the materials' maps.
+    pub textures: Vec<Texture>,
     /// What loading found.
     pub stats: LoadStats,
 }
@@ -147,6 +158,9 @@ pub struct TriangleMesh {
     /// Unit shading normals per vertex, indexed like `positions`; present only when every face
     /// vertex of every OBJ file has a `vn`.
     pub normals: Option<Vec<Vec3>>,
+    /// Texture coordinates per vertex (v up), indexed like `positions`; present when some
+    /// input file has them (vertices without get zero).
+    pub uvs: Option<Vec<Vec2>>,
     /// Vertex indices; the geometric normal is `normalize((p1 − p0) × (p2 − p0))`.
     pub triangles: Vec<[u32; 3]>,
     /// Per triangle, an index into [`LoadedScene::materials`].
@@ -299,7 +313,135 @@ pub(crate) fn load_with(
             source.display()
         )));
     }
+    let mut textures = textures::TextureTable::default();
+    let mut files = Vec::with_capacity(desc.meshes.len());
+    for entry in &desc.meshes {
+        files.push(load_mesh_file(
+            resolver,
+            &entry.file,
+            &mut stats,
+            &mut textures,
+        )?);
+    }
+    assemble(source, desc, files, stats, textures, default_name)
+}
 
+/// One `[[mesh]]` file's content: geometry with its materials, and the lights a glTF carries.
+struct MeshFile {
+    geometry: obj::ObjGeometry,
+    point_lights: Vec<PointLightDesc>,
+    spot_lights: Vec<SpotLightDesc>,
+}
+
+/// Reads an OBJ, or a glTF (`.gltf`, `.glb`), by its extension.
+fn load_mesh_file(
+    resolver: &dyn Resolver,
+    file: &Path,
+    stats: &mut LoadStats,
+    textures: &mut textures::TextureTable,
+) -> Result<MeshFile> {
+    if gltf_scene::is_gltf(file) {
+        let g = gltf_scene::load_gltf(resolver, file, stats, textures)?;
+        Ok(MeshFile {
+            geometry: g.geometry,
+            point_lights: g.point_lights,
+            spot_lights: g.spot_lights,
+        })
+    } else {
+        Ok(MeshFile {
+            geometry: obj::load_obj(resolver, file, stats, textures)?,
+            point_lights: Vec::new(),
+            spot_lights: Vec::new(),
+        })
+    }
+}
+
+/// Film height of a glTF scene rendered directly; its width follows the camera's aspect ratio.
+pub const GLTF_FILM_HEIGHT: u32 = 256;
+
+/// Loads a glTF file (`.gltf` or `.glb`) as a whole scene: its geometry, materials, lights and
+/// the perspective camera named `camera` (by the camera's or its node's name), else the first
+/// one in node order. The film is [`GLTF_FILM_HEIGHT`] pixels high and as wide as the camera's
+/// aspect ratio asks (square without one). See `gltf_scene.rs` for the mapping.
+///
+/// # Errors
+/// As [`load_scene_file`]; a file without a perspective camera, or without the named one.
+pub fn load_gltf_file(path: &Path, camera: Option<&str>) -> Result<LoadedScene> {
+    let root = path.parent().unwrap_or(Path::new("")).to_path_buf();
+    let relative = PathBuf::from(path.file_name().unwrap_or(path.as_os_str()));
+    let resolver = DiskResolver { root };
+    let mut stats = LoadStats::default();
+    let mut textures = textures::TextureTable::default();
+    let g = gltf_scene::load_gltf(&resolver, &relative, &mut stats, &mut textures)?;
+    let names: Vec<String> = g.cameras.iter().filter_map(|c| c.name.clone()).collect();
+    let chosen = match camera {
+        Some(name) => g.cameras.iter().find(|c| c.name.as_deref() == Some(name)).ok_or_else(|| {
+            let known: Vec<&str> = names.iter().map(String::as_str).collect();
+            Error::parse(
+                path,
+                None,
+                format!(
+                    "no camera named \"{name}\"{}",
+                    if known.is_empty() {
+                        "; the file's cameras have no names".to_string()
+                    } else {
+                        text::suggestion(name, &known)
+                    }
+                ),
+            )
+        })?,
+        None => g.cameras.first().ok_or_else(|| {
+            Error::parse(
+                path,
+                None,
+                "no perspective camera; a glTF rendered directly needs one (or name the file as a [[mesh]] in a scene.toml with its own [camera])",
+            )
+        })?,
+    };
+    let width = chosen.aspect.map_or(GLTF_FILM_HEIGHT, |a| {
+        ((GLTF_FILM_HEIGHT as f32 * a).round() as u32).clamp(1, MAX_RESOLUTION_SIDE)
+    });
+    let desc = description::SceneDescription {
+        name: None,
+        camera: chosen.desc,
+        resolution: (width, GLTF_FILM_HEIGHT),
+        render: RenderDefaults::default(),
+        meshes: vec![description::MeshEntry {
+            file: relative.clone(),
+            scale: Vec3::ONE,
+            translate: Vec3::ZERO,
+            line: 0,
+        }],
+        point_lights: Vec::new(),
+        spot_lights: Vec::new(),
+    };
+    let default_name = path
+        .file_stem()
+        .map_or("scene".to_string(), |s| s.to_string_lossy().into_owned());
+    let files = vec![MeshFile {
+        geometry: g.geometry,
+        point_lights: g.point_lights,
+        spot_lights: g.spot_lights,
+    }];
+    assemble(
+        resolver.display_path(&relative),
+        desc,
+        files,
+        stats,
+        textures,
+        &default_name,
+    )
+}
+
+/// Merges the files of `desc.meshes` (read into `files`, in order) into one scene.
+fn assemble(
+    source: PathBuf,
+    mut desc: description::SceneDescription,
+    files: Vec<MeshFile>,
+    mut stats: LoadStats,
+    textures: textures::TextureTable,
+    default_name: &str,
+) -> Result<LoadedScene> {
     let mut mesh = TriangleMesh {
         normals: Some(Vec::new()),
         ..TriangleMesh::default()
@@ -313,8 +455,20 @@ pub(crate) fn load_with(
         ))
     };
 
-    for entry in &desc.meshes {
-        let obj = obj::load_obj(resolver, &entry.file, &mut stats)?;
+    for (entry, file) in desc.meshes.iter().zip(files) {
+        let obj = file.geometry;
+        let place = |p: Vec3| p * entry.scale + entry.translate;
+        desc.point_lights
+            .extend(file.point_lights.into_iter().map(|l| PointLightDesc {
+                position: place(l.position),
+                ..l
+            }));
+        desc.spot_lights
+            .extend(file.spot_lights.into_iter().map(|l| SpotLightDesc {
+                position: place(l.position),
+                target: place(l.target),
+                ..l
+            }));
         let base_vertex = u32::try_from(mesh.positions.len()).map_err(|_| index_error())?;
         let base_material = materials.len();
         materials.extend(obj.materials.iter().cloned());
@@ -324,7 +478,7 @@ pub(crate) fn load_with(
             if !(q.is_finite() && q.abs().max_element() as f64 <= text::MAX_COORDINATE) {
                 return Err(Error::parse(
                     &source,
-                    Some(entry.line),
+                    (entry.line > 0).then_some(entry.line),
                     format!(
                         "{}: vertex {p} becomes {q} after scale and translate; expected finite coordinates of magnitude at most 1e18",
                         obj.path.display()
@@ -341,6 +495,16 @@ pub(crate) fn load_with(
             ),
             (all, _) => *all = None,
         }
+        match (&mut mesh.uvs, obj.uvs) {
+            (Some(all), Some(uvs)) => all.extend(uvs),
+            (Some(all), None) => all.resize(mesh.positions.len(), Vec2::ZERO),
+            (all @ None, Some(uvs)) => {
+                let mut v = vec![Vec2::ZERO; mesh.positions.len() - uvs.len()];
+                v.extend(uvs);
+                *all = Some(v);
+            }
+            (None, None) => {}
+        }
 
         let mirrored = entry.scale.x * entry.scale.y * entry.scale.z < 0.0;
         for &(t, material, line) in &obj.triangles {
@@ -354,7 +518,7 @@ pub(crate) fn load_with(
                 if stats.degenerate_examples.len() < DEGENERATE_EXAMPLES {
                     stats
                         .degenerate_examples
-                        .push(Location::new(&obj.path, Some(line)));
+                        .push(Location::new(&obj.path, (line > 0).then_some(line)));
                 }
                 continue;
             }
@@ -420,6 +584,7 @@ pub(crate) fn load_with(
         materials,
         point_lights: desc.point_lights,
         spot_lights: desc.spot_lights,
+        textures: textures.textures,
         stats,
     })
 }

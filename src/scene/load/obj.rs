@@ -8,33 +8,46 @@
 //! keeping line numbering, because tobj splits `mtllib`/`usemtl` at the first ASCII space and
 //! would misread tab-separated or indented lines.
 //!
+//! Text as exporters write it: a UTF-8 byte-order mark is skipped, CRLF is read as LF, and a `#`
+//! at the start of a line or after white space starts a comment (see `text::without_comment`).
+//!
 //! Statement policy:
 //! - `v x y z [w]`: finite, |x| ≤ 1e18 after dividing by a non-zero `w`; `v x y z r g b`
 //!   (vertex colours) is accepted and the colours dropped, but only when every `v` has them
 //!   (tobj requires that).
-//! - `vn`: three finite numbers, not all zero. `vt`: two or three numbers (texture coordinates
-//!   are parsed and ignored).
+//! - `vn`: three finite numbers, not all zero. `vt`: two or three finite numbers `u v [w]`
+//!   (w ignored); they become the mesh's texture coordinates ([`super::TriangleMesh::uvs`]).
 //! - `f`: at least three vertices `v`, `v/vt`, `v//vn` or `v/vt/vn`; 1-based or negative
 //!   (relative) indices that must name an element already defined; index 0 is an error.
-//! - `mtllib file`: read through the same resolver, relative to the OBJ's folder; the whole rest
-//!   of the line is one file name (as tobj reads it).
+//! - `mtllib file…`: read through the same resolver, relative to the OBJ's folder. The rest of
+//!   the line is one file name when such a file exists (Blender writes names with spaces);
+//!   otherwise it is a list of files separated by spaces, as the format defines, and each must
+//!   exist. `\` is read as `/`.
 //! - `usemtl name`: the name must be defined by an earlier `mtllib`; faces before any `usemtl`
 //!   get the scene's default material.
-//! - `o`, `g`, `s`, `mg`: harmless grouping and smoothing statements, ignored (counted).
-//! - `l`, `p` (lines, points), free-form geometry (`cstype`, `curv`, `surf`, …) and anything
-//!   else: an error. They carry no area to render, and silently dropping geometry hides bugs.
+//! - `o`, `g`, `s` (`s off`, `s 1`, …), `mg`, and the display statements `usemap`, `maplib`,
+//!   `shadow_obj`, `trace_obj`, `lod`, `bevel`, `c_interp`, `d_interp`: harmless grouping,
+//!   smoothing and display attributes, anywhere in the file; ignored (counted).
+//! - `l`, `p` (lines and points: Blender writes loose edges as `l`): no area to render, so they
+//!   are skipped and counted, but their indices are checked like a face's.
+//! - Free-form geometry (`vp`, `cstype`, `curv`, `surf`, …) and anything else: an error; radiant
+//!   cannot render it, and silently dropping a surface would change the picture.
 //! - A file with no face is an error: a mesh entry that contributes nothing is a mistake.
 //!
 //! Shading normals: kept only when every face vertex of the file has a `vn` (otherwise the
 //! per-vertex array would be partly undefined); see [`super::TriangleMesh::normals`].
 
-use super::mtl::parse_mtl;
+use super::mtl::{parse_mtl, MapSlot, MaterialDef};
 use super::resolve::Resolver;
-use super::text::{finite_f32, suggestion, MAX_COORDINATE};
+use super::text::{finite_f32, strip_bom, suggestion, without_comment, MAX_COORDINATE};
+use super::textures::TextureTable;
 use super::LoadStats;
+use crate::error::Location;
 use crate::error::{Error, Result};
 use crate::material::MaterialParams;
-use glam::Vec3;
+use crate::material::{Cutout, MaterialMaps};
+use crate::texture::{Channel, Encoding, TextureMap};
+use glam::{Vec2, Vec3};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
@@ -46,6 +59,8 @@ pub(crate) struct ObjGeometry {
     pub positions: Vec<Vec3>,
     /// Per-vertex shading normals (unit length), when every face vertex has one.
     pub normals: Option<Vec<Vec3>>,
+    /// Per-vertex texture coordinates, when some face names a `vt` (zero for vertices without).
+    pub uvs: Option<Vec<Vec2>>,
     /// Triangles: vertex indices, material (index into `materials`, `None` before any
     /// `usemtl`), and the 1-based line of the face it came from.
     pub triangles: Vec<([u32; 3], Option<usize>, usize)>,
@@ -60,9 +75,24 @@ struct FaceInfo {
     material: Option<usize>,
 }
 
-const IGNORED: &[&str] = &["o", "g", "s", "mg", "vt"];
+const IGNORED: &[&str] = &[
+    "o",
+    "g",
+    "s",
+    "mg",
+    "usemap",
+    "maplib",
+    "shadow_obj",
+    "trace_obj",
+    "lod",
+    "bevel",
+    "c_interp",
+    "d_interp",
+    "l",
+    "p",
+];
 const KNOWN: &[&str] = &[
-    "v", "vn", "vt", "f", "mtllib", "usemtl", "o", "g", "s", "mg",
+    "v", "vn", "vt", "f", "mtllib", "usemtl", "o", "g", "s", "mg", "l", "p",
 ];
 
 /// Reads, checks and triangulates the OBJ at `relative` (and its MTL libraries).
@@ -70,6 +100,7 @@ pub(crate) fn load_obj(
     resolver: &dyn Resolver,
     relative: &Path,
     stats: &mut LoadStats,
+    textures: &mut TextureTable,
 ) -> Result<ObjGeometry> {
     let path = resolver.display_path(relative);
     let text = resolver.read_text(relative)?;
@@ -87,18 +118,16 @@ pub(crate) fn load_obj(
     let mut by_name: HashMap<String, usize> = HashMap::new();
     let mut current: Option<usize> = None;
 
-    for (index, line) in text.lines().enumerate() {
+    let mut any_uv = false;
+    for (index, line) in strip_bom(&text).lines().enumerate() {
         let lineno = index + 1;
         let err = |msg: String| Error::parse(&path, Some(lineno), msg);
+        let line = without_comment(line);
         let words: Vec<&str> = line.split_whitespace().collect();
         let Some((&keyword, args)) = words.split_first() else {
             respaced.push('\n');
             continue;
         };
-        if keyword.starts_with('#') {
-            respaced.push('\n');
-            continue;
-        }
         if line.trim_end().ends_with('\\') {
             return Err(err("line continuation ('\\') is not supported".into()));
         }
@@ -154,11 +183,17 @@ pub(crate) fn load_obj(
                 nvn += 1;
             }
             "vt" => {
-                numbers("vt", args).map_err(err)?;
+                let n = numbers("vt", args).map_err(err)?;
                 if !(2..=3).contains(&args.len()) {
                     return Err(err(format!(
                         "vt has {} numbers; expected u v [w]",
                         args.len()
+                    )));
+                }
+                if let Some(bad) = n.iter().find(|x| finite_f32(**x).is_none()) {
+                    return Err(err(format!(
+                        "vt {}: {bad} is not a finite texture coordinate",
+                        args.join(" ")
                     )));
                 }
                 nvt += 1;
@@ -171,8 +206,10 @@ pub(crate) fn load_obj(
                     )));
                 }
                 for vertex in args {
-                    let has_normal = check_face_vertex(vertex, nv, nvt, nvn).map_err(err)?;
+                    let (has_uv, has_normal) =
+                        check_face_vertex(vertex, nv, nvt, nvn).map_err(err)?;
                     every_vertex_has_normal &= has_normal;
+                    any_uv |= has_uv;
                 }
                 faces.push(FaceInfo {
                     line: lineno,
@@ -181,40 +218,52 @@ pub(crate) fn load_obj(
                 });
             }
             "mtllib" => {
-                let name = args.join(" ");
-                if name.is_empty() {
+                let whole = args.join(" ").replace('\\', "/");
+                if whole.is_empty() {
                     return Err(err("mtllib without a file name".into()));
                 }
-                let rel = folder.join(&name);
-                // A missing library is reported at the line that names it.
-                let mtl_text = resolver.read_text(&rel).map_err(|e| match e {
-                    Error::Io { .. } => err(format!("mtllib {name}: {e}")),
-                    other => other,
-                })?;
-                let mtl_path = resolver.display_path(&rel);
-                let defs = parse_mtl(&mtl_path, &mtl_text, &mut stats.ignored_statements)?;
-                stats.files_read.push(mtl_path.clone());
-                let mut names = Vec::with_capacity(defs.len());
-                for def in defs {
-                    if by_name.contains_key(&def.params.name) {
-                        return Err(Error::parse(
-                            &mtl_path,
-                            Some(def.line),
-                            format!(
-                                "material \"{}\" is already defined by an earlier mtllib of {}",
-                                def.params.name,
-                                path.display()
-                            ),
-                        ));
+                // One name with spaces if that file exists, else a list of names.
+                let names: Vec<String> =
+                    if args.len() == 1 || resolver.read_bytes(&folder.join(&whole)).is_ok() {
+                        vec![whole]
+                    } else {
+                        args.iter().map(|a| a.replace('\\', "/")).collect()
+                    };
+                let mut library = Vec::new();
+                for name in names {
+                    let rel = folder.join(&name);
+                    // A missing library is reported at the line that names it.
+                    let mtl_text = resolver.read_text(&rel).map_err(|e| match e {
+                        Error::Io { .. } => err(format!("mtllib {name}: {e}")),
+                        other => other,
+                    })?;
+                    let mtl_path = resolver.display_path(&rel);
+                    let defs = parse_mtl(&mtl_path, &mtl_text, &mut stats.ignored_statements)?;
+                    stats.files_read.push(mtl_path.clone());
+                    let mtl_folder = rel.parent().unwrap_or(Path::new("")).to_path_buf();
+                    for mut def in defs {
+                        if by_name.contains_key(&def.params.name) {
+                            return Err(Error::parse(
+                                &mtl_path,
+                                Some(def.line),
+                                format!(
+                                    "material \"{}\" is already defined by an earlier mtllib of {}",
+                                    def.params.name,
+                                    path.display()
+                                ),
+                            ));
+                        }
+                        def.params.maps =
+                            load_maps(resolver, &mtl_path, &mtl_folder, &def, textures)?;
+                        by_name.insert(def.params.name.clone(), materials.len());
+                        library.push(tobj::Material {
+                            name: def.params.name.clone(),
+                            ..Default::default()
+                        });
+                        materials.push(def.params);
                     }
-                    by_name.insert(def.params.name.clone(), materials.len());
-                    names.push(tobj::Material {
-                        name: def.params.name.clone(),
-                        ..Default::default()
-                    });
-                    materials.push(def.params);
                 }
-                libraries.push(names);
+                libraries.push(library);
             }
             "usemtl" => {
                 let name = args.join(" ");
@@ -234,12 +283,24 @@ pub(crate) fn load_obj(
                     }
                 }
             }
-            k if IGNORED.contains(&k) => {}
             "l" | "p" => {
-                return Err(err(format!(
-                    "\"{keyword}\" (line and point elements) is not supported: they have no area"
-                )))
+                let least = if keyword == "l" { 2 } else { 1 };
+                if args.len() < least {
+                    return Err(err(format!(
+                        "\"{keyword}\" with {} vertices; expected at least {least}",
+                        args.len()
+                    )));
+                }
+                for vertex in args {
+                    if vertex.split('/').count() > 2 {
+                        return Err(err(format!(
+                            "{keyword} vertex \"{vertex}\"; expected v or v/vt"
+                        )));
+                    }
+                    check_face_vertex(vertex, nv, nvt, nvn).map_err(err)?;
+                }
             }
+            k if IGNORED.contains(&k) => {}
             other => {
                 return Err(err(format!(
                     "unknown OBJ statement \"{other}\"{}",
@@ -252,6 +313,15 @@ pub(crate) fn load_obj(
                 .ignored_statements
                 .entry(keyword.to_string())
                 .or_default() += 1;
+        }
+        if matches!(keyword, "l" | "p" | "mtllib") {
+            // Not for tobj: lines and points carry no triangles, and the libraries (with their
+            // spaces or lists) are handed over below.
+            if keyword == "mtllib" {
+                respaced.push_str("mtllib lib");
+            }
+            respaced.push('\n');
+            continue;
         }
         respaced.push_str(&words.join(" "));
         respaced.push('\n');
@@ -266,16 +336,64 @@ pub(crate) fn load_obj(
     }
 
     let (models, materials) = triangulate(&path, &respaced, libraries, materials)?;
-    assemble(path, models, materials, &faces, every_vertex_has_normal)
+    assemble(
+        path,
+        models,
+        materials,
+        &faces,
+        every_vertex_has_normal,
+        any_uv,
+    )
 }
 
-/// Checks one `f` vertex reference; returns whether it names a normal.
+/// Loads the textures of one MTL material into `textures` and returns its maps.
+fn load_maps(
+    resolver: &dyn Resolver,
+    mtl_path: &Path,
+    mtl_folder: &Path,
+    def: &MaterialDef,
+    textures: &mut TextureTable,
+) -> Result<MaterialMaps> {
+    let mut maps = MaterialMaps::default();
+    for spec in &def.maps {
+        let (encoding, channel) = match spec.slot {
+            MapSlot::Kd | MapSlot::Ks => (Encoding::Colour, Channel::Luminance),
+            MapSlot::Ns => (Encoding::Data, Channel::Luminance),
+            MapSlot::D => (Encoding::Data, Channel::AlphaOrLuminance),
+        };
+        let at = Location::new(mtl_path, Some(spec.line));
+        let texture = textures.load(resolver, &mtl_folder.join(&spec.file), encoding, &at)?;
+        let map = TextureMap {
+            texture,
+            scale: spec.scale,
+            offset: spec.offset,
+            clamp: spec.clamp,
+            channel: spec.channel.unwrap_or(channel),
+            multiplier: spec.multiplier,
+        };
+        match spec.slot {
+            MapSlot::Kd => maps.kd = Some(map),
+            MapSlot::Ks => maps.ks = Some(map),
+            MapSlot::Ns => maps.ns = Some(map),
+            MapSlot::D => {
+                maps.cutout = Some(Cutout {
+                    map,
+                    factor: 1.0,
+                    cutoff: 0.5,
+                })
+            }
+        }
+    }
+    Ok(maps)
+}
+
+/// Checks one `f` vertex reference; returns whether it names a texture coordinate and a normal.
 fn check_face_vertex(
     vertex: &str,
     nv: usize,
     nvt: usize,
     nvn: usize,
-) -> std::result::Result<bool, String> {
+) -> std::result::Result<(bool, bool), String> {
     let parts: Vec<&str> = vertex.split('/').collect();
     if parts.len() > 3 || parts[0].is_empty() {
         return Err(format!(
@@ -309,7 +427,10 @@ fn check_face_vertex(
             ));
         }
     }
-    Ok(parts.len() == 3 && !parts[2].is_empty())
+    Ok((
+        parts.len() >= 2 && !parts[1].is_empty(),
+        parts.len() == 3 && !parts[2].is_empty(),
+    ))
 }
 
 /// The arguments as finite-or-not numbers (finiteness is the caller's question).
@@ -357,6 +478,7 @@ fn assemble(
     materials: Vec<MaterialParams>,
     faces: &[FaceInfo],
     every_vertex_has_normal: bool,
+    any_uv: bool,
 ) -> Result<ObjGeometry> {
     let inconsistent = |what: &str| {
         Error::parse(
@@ -367,6 +489,7 @@ fn assemble(
     };
     let mut positions = Vec::new();
     let mut normals = every_vertex_has_normal.then(Vec::new);
+    let mut uvs = any_uv.then(Vec::new);
     let mut triangles = Vec::new();
     // tobj emits faces in file order, split into models at o/g/usemtl; a face of n vertices is
     // fanned into n − 2 triangles.
@@ -393,6 +516,15 @@ fn assemble(
             );
         }
         let vertex_count = m.positions.len() / 3;
+        if let Some(uv) = uvs.as_mut() {
+            // tobj gives coordinates for a model only when each of its vertices has one; a
+            // model of faces without `vt` gets zeros.
+            if m.texcoords.len() == 2 * vertex_count {
+                uv.extend(m.texcoords.chunks_exact(2).map(|t| Vec2::new(t[0], t[1])));
+            } else {
+                uv.extend(std::iter::repeat_n(Vec2::ZERO, vertex_count));
+            }
+        }
         for t in m.indices.chunks_exact(3) {
             let Some(f) = face else {
                 return Err(inconsistent("more triangles than faces"));
@@ -418,6 +550,7 @@ fn assemble(
         path,
         positions,
         normals,
+        uvs,
         triangles,
         materials,
     })

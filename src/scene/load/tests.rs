@@ -177,8 +177,9 @@ fn degenerate_triangles_are_skipped_counted_and_located() {
     let lines: Vec<Option<usize>> = s.stats.degenerate_examples.iter().map(|l| l.line).collect();
     assert_eq!(lines, [Some(9), Some(11), Some(14)]);
     assert!(s.stats.degenerate_examples[0].path.ends_with("m.obj"));
-    assert_eq!(s.stats.ignored_statements.get("vt"), Some(&1));
     assert_eq!(s.stats.ignored_statements.get("s"), Some(&1));
+    // The vt is read (no face names it, so the mesh has no texture coordinates).
+    assert!(s.mesh.uvs.is_none());
 }
 
 const SCENE: &str =

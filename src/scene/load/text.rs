@@ -33,6 +33,25 @@ pub(crate) fn suggestion(word: &str, candidates: &[&str]) -> String {
     }
 }
 
+/// `text` without a leading UTF-8 byte-order mark (Windows tools write one).
+pub(crate) fn strip_bom(text: &str) -> &str {
+    text.strip_prefix('\u{feff}').unwrap_or(text)
+}
+
+/// `line` up to its comment: a `#` at the start or after white space begins one (exporters
+/// write `Ka 0.63 0.065 0.05 # Red`); a `#` inside a word (`tex#2.png`) does not. A trailing
+/// `\r` (a CR left by a lone-CR or mixed line end) is dropped too.
+pub(crate) fn without_comment(line: &str) -> &str {
+    let mut previous_space = true;
+    for (i, c) in line.char_indices() {
+        if c == '#' && previous_space {
+            return &line[..i];
+        }
+        previous_space = c.is_whitespace();
+    }
+    line.trim_end_matches('\r')
+}
+
 /// Largest coordinate magnitude accepted anywhere (positions, light positions): beyond it,
 /// squared distances overflow f32 and Embree's bounds become meaningless.
 pub(crate) const MAX_COORDINATE: f64 = 1e18;
@@ -54,6 +73,19 @@ mod tests {
         assert_eq!(line_of_offset(t, 2), 2);
         assert_eq!(line_of_offset(t, 6), 4);
         assert_eq!(line_of_offset(t, 1000), 4);
+    }
+
+    #[test]
+    fn comments_start_at_a_hash_after_white_space_and_boms_are_skipped() {
+        assert_eq!(
+            without_comment("Ka 0.63 0.065 0.05 # Red"),
+            "Ka 0.63 0.065 0.05 "
+        );
+        assert_eq!(without_comment("# all"), "");
+        assert_eq!(without_comment("map_Kd tex#2.png"), "map_Kd tex#2.png");
+        assert_eq!(without_comment("Kd 1 1 1\r"), "Kd 1 1 1");
+        assert_eq!(strip_bom("\u{feff}newmtl a"), "newmtl a");
+        assert_eq!(strip_bom("newmtl a"), "newmtl a");
     }
 
     #[test]
