@@ -16,6 +16,8 @@ mod cornell;
 mod corpus;
 /// Checkpoint, kill -9 and resume; SIGINT/SIGTERM.
 mod faults;
+/// Scenes as people have them: textured OBJ/MTL and glTF 2.0.
+mod formats;
 /// Instant radiosity: agreement, convergence, bounding and compensation.
 mod instant_radiosity;
 /// Hostile scenes (scenes/stiff): no NaN, Inf or negative value, and known answers.

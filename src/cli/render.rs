@@ -22,8 +22,12 @@ use std::time::{Duration, Instant};
 
 #[derive(Args, Debug)]
 pub struct RenderArgs {
-    /// Scene file (scene.toml), a folder holding one, or an embedded scene name [default: cornell-box].
+    /// Scene file (scene.toml, or a glTF 2.0 .gltf/.glb), a folder holding a scene.toml, or an
+    /// embedded scene name [default: cornell-box].
     pub scene: Option<String>,
+    /// glTF scenes: the camera to render, by its (or its node's) name [default: the first].
+    #[arg(long, value_name = "NAME")]
+    pub camera: Option<String>,
     /// Output EXR; the PNG preview is written beside it [default: <scene name>.exr].
     #[arg(short, long)]
     pub output: Option<PathBuf>,
@@ -86,6 +90,26 @@ const MAX_THREADS: usize = 4096;
 
 /// The scene named on the command line: a scene file or folder on disk, else an embedded scene.
 pub fn open_scene(arg: Option<&str>) -> Result<Scene> {
+    open_scene_with_camera(arg, None)
+}
+
+/// As [`open_scene`], rendering a glTF scene through the camera named `camera`.
+pub fn open_scene_with_camera(arg: Option<&str>, camera: Option<&str>) -> Result<Scene> {
+    let gltf = arg.is_some_and(|s| {
+        let e = s.to_ascii_lowercase();
+        e.ends_with(".gltf") || e.ends_with(".glb")
+    });
+    if camera.is_some() && !gltf {
+        return Err(Error::Settings(
+            "--camera applies only to glTF scenes (.gltf, .glb); a scene.toml has one [camera]"
+                .into(),
+        ));
+    }
+    if let (true, Some(s)) = (gltf, arg) {
+        let desc = radiant::scene::load::load_gltf_file(Path::new(s), camera)?;
+        radiant::limits::check_geometry_memory(&desc.mesh)?;
+        return Scene::new(desc);
+    }
     match arg {
         None => Scene::embedded("cornell-box"),
         Some(s) => {
@@ -118,7 +142,7 @@ pub fn open_scene(arg: Option<&str>) -> Result<Scene> {
 }
 
 pub fn render_command(args: RenderArgs) -> Result<ExitCode> {
-    let scene = open_scene(args.scene.as_deref())?;
+    let scene = open_scene_with_camera(args.scene.as_deref(), args.camera.as_deref())?;
     let mut settings = settings_from(&args, &scene)?;
     let output = args
         .output
@@ -233,6 +257,14 @@ pub fn render_command(args: RenderArgs) -> Result<ExitCode> {
     );
     for note in scene.notes() {
         eprintln!("  note: {note}");
+    }
+    if !ls.ignored_statements.is_empty() {
+        let counts: Vec<String> = ls
+            .ignored_statements
+            .iter()
+            .map(|(what, n)| format!("{what} ×{n}"))
+            .collect();
+        eprintln!("  read but not used: {}", counts.join(", "));
     }
     if s.rays.invalid_samples > 0 || s.rays.capped_paths > 0 {
         eprintln!(

@@ -182,8 +182,11 @@ pub(crate) fn load_gltf(
     };
     let mut uvs: Vec<Vec2> = Vec::new();
     let mut any_uv = false;
+    // Depth first in file order (a stack, so children are pushed in reverse): "the first
+    // camera" is the first one a reader of the file meets.
     let mut stack: Vec<(gltf::Node, Mat4, usize)> =
         scene.nodes().map(|n| (n, Mat4::IDENTITY, 0)).collect();
+    stack.reverse();
     let mut visited = 0usize;
     let limit = document.nodes().len();
     while let Some((node, parent, depth)) = stack.pop() {
@@ -311,7 +314,8 @@ pub(crate) fn load_gltf(
                 }
             }
         }
-        for child in node.children() {
+        let children: Vec<gltf::Node> = node.children().collect();
+        for child in children.into_iter().rev() {
             stack.push((child, world, depth + 1));
         }
     }
