@@ -45,7 +45,7 @@ pub fn ensure_plot_font() -> Result<()> {
 /// One curve of a plot.
 #[derive(Clone, Debug)]
 pub struct Series {
-    /// Legend text (SVG only).
+    /// Legend text.
     pub label: String,
     /// Line and marker colour.
     pub color: RGBColor,
@@ -208,4 +208,55 @@ pub fn disk_scatter_png(path: &Path, size: u32, points: &[Vec2], color: RGBColor
         draw().map_err(|e| plot_error(path, e))?;
     }
     write_png_rgb8(path, size, size, &buffer)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The PNG carries text: the same plot with another title differs in the title band (and
+    /// only there, above the chart), and its axis labels darken the margins.
+    #[test]
+    fn png_plots_draw_their_title_and_labels() {
+        let dir = std::env::temp_dir().join(format!("radiant-plot-text-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let series = [Series {
+            label: "sobol".into(),
+            color: RGBColor(0, 114, 178),
+            points: vec![(1.0, 1.0), (16.0, 0.1), (256.0, 0.01)],
+        }];
+        let pixels = |title: &str, stem: &str| {
+            let stem = dir.join(stem);
+            log_log_plot(&stem, title, "samples", "error", &series).unwrap();
+            let decoder = ::png::Decoder::new(std::io::BufReader::new(
+                std::fs::File::open(stem.with_extension("png")).unwrap(),
+            ));
+            let mut reader = decoder.read_info().unwrap();
+            let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+            reader.next_frame(&mut buf).unwrap();
+            buf
+        };
+        let a = pixels("Convergence of the soft shadow", "a");
+        let b = pixels("", "b");
+        let row = 3 * PLOT_SIZE.0 as usize;
+        let differing_rows: Vec<usize> = (0..PLOT_SIZE.1 as usize)
+            .filter(|&y| a[y * row..(y + 1) * row] != b[y * row..(y + 1) * row])
+            .collect();
+        assert!(!differing_rows.is_empty(), "the title left no pixel");
+        assert!(
+            differing_rows.iter().all(|&y| y < 60),
+            "the title changed rows {differing_rows:?}"
+        );
+        // Tick labels and the axis description: dark pixels left of the chart's frame (x < 90).
+        let dark_in_margin = (0..PLOT_SIZE.1 as usize)
+            .flat_map(|y| (0..90).map(move |x| (y * PLOT_SIZE.0 as usize + x) * 3))
+            .filter(|&i| a[i].max(a[i + 1]).max(a[i + 2]) < 128)
+            .count();
+        assert!(
+            dark_in_margin > 100,
+            "{dark_in_margin} dark pixels left of the chart"
+        );
+        assert!(PLOT_FONT_NOTICE.contains("Bitstream"), "{PLOT_FONT_NOTICE}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }
