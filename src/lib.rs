@@ -18,6 +18,7 @@ pub mod render;
 pub mod sampling;
 pub mod scene;
 pub mod simd;
+pub mod texture;
 pub mod vpl;
 
 pub use error::{Error, Result};

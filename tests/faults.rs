@@ -85,7 +85,7 @@ fn a_render_killed_with_sigkill_resumes_to_the_uninterrupted_image_bitwise() {
     );
     run(&[&common[..], &["-o", s(&reference)]].concat());
     assert_bitwise_equal(&resumed, &reference);
-    assert_eq!(header_samples(&resumed), 3000);
+    assert_eq!(header_passes(&resumed), 3000);
     // The comparison can fail: the partial film is another image.
     assert_ne!(partial.film.mean(), read_exr(&reference).unwrap());
 }
@@ -116,7 +116,7 @@ fn sigint_and_sigterm_stop_at_a_pass_boundary_and_write_the_true_sample_count() 
         let stderr = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(code), "{signal}: {stderr}");
         assert!(!stderr.contains("panicked"), "{stderr}");
-        let samples = header_samples(&out);
+        let samples = header_passes(&out);
         let name = if code == 130 { "SIGINT" } else { "SIGTERM" };
         assert!(
             stderr.contains(&format!(

@@ -127,7 +127,8 @@ impl MergedParts {
         ImageMetadata {
             integrator: get("integrator"),
             sampler: get("sampler"),
-            samples: self.film.passes(),
+            samples: self.film.passes() * get("samples per pass").parse::<u64>().unwrap_or(1),
+            passes: self.film.passes(),
             seconds: self.parts.iter().map(|p| p.seconds).sum(),
             seed: get("seed").parse().unwrap_or(0),
             scene: get("scene"),

@@ -373,7 +373,7 @@ impl InstantRadiosity {
                 return total;
             };
             let material = scene.material(v.material);
-            let bsdf = &material.bsdf;
+            let bsdf = &scene.bsdf_at(&v);
             let wo = -ray.dir.normalize();
             let emits = material.is_emissive() && wo.dot(v.ng) > 0.0;
             let connectable = self.split.has_connectable(bsdf);
@@ -570,7 +570,7 @@ impl InstantRadiosity {
         counts: &mut RayCounts,
     ) -> Vec3 {
         let scale = pass.subsets() as f32;
-        let bsdf = &scene.material(y.material).bsdf;
+        let bsdf = &scene.bsdf_at(y);
         let frame = Frame::from_normal(y.ns);
         let wo_local = frame.to_local(wo);
         let side = wo.dot(y.ng);
@@ -688,17 +688,15 @@ impl InstantRadiosity {
                     (e, (-w).dot(vpl.frame.n), true)
                 }
             }
-            (None, VplKind::Surface { material, wi }) => {
+            (None, VplKind::Surface { bsdf, wi }) => {
                 // A VPL lights only the side of its surface the light arrived on: no leaks.
                 if (-w).dot(vpl.ng) * wi.dot(vpl.ng) <= 0.0 {
                     return None;
                 }
                 let f = &vpl.frame;
-                let fv = self.split.eval_connectable(
-                    &scene.material(material).bsdf,
-                    f.to_local(-w),
-                    f.to_local(wi),
-                );
+                let fv = self
+                    .split
+                    .eval_connectable(&bsdf, f.to_local(-w), f.to_local(wi));
                 (vpl.flux * fv, (-w).dot(f.n), true)
             }
         };
@@ -850,7 +848,7 @@ mod tests {
                 .generate_ray(glam::Vec2::new(4.0, 6.0))
                 .dir
                 .normalize();
-            let bsdf = &scene.material(y.material).bsdf;
+            let bsdf = &scene.bsdf_at(&y);
             let frame = Frame::from_normal(y.ns);
             let side = wo.dot(y.ng);
             let n = if side > 0.0 { y.ng } else { -y.ng };
@@ -863,7 +861,7 @@ mod tests {
                     facing,
                     Vec3::ONE,
                     VplKind::Surface {
-                        material: y.material,
+                        bsdf: *bsdf,
                         wi: facing,
                     },
                 );

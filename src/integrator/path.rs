@@ -143,7 +143,7 @@ impl PathTracer {
             // the decision is taken (a mirror draws nothing, a diffuse vertex no lobe choice):
             // no branch shifts a dimension, and the values are those a full draw would give.
             let block = dim::bounce(depth);
-            let bsdf = &material.bsdf;
+            let bsdf = &scene.bsdf_at(&hit);
             let frame = Frame::from_normal(hit.ns);
             let wo = frame.to_local(wo_world);
 

@@ -86,6 +86,7 @@ impl SceneArrays {
                 render: RenderDefaults::default(),
                 mesh: TriangleMesh::default(),
                 materials: Vec::new(),
+                textures: Vec::new(),
                 point_lights: Vec::new(),
                 spot_lights: Vec::new(),
                 stats: LoadStats::default(),

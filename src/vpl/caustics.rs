@@ -235,7 +235,7 @@ fn splat_to_camera(
 ) -> Option<(u32, Vec3)> {
     let origin = v.chain.as_ref()?;
     let hit = v.hit;
-    let bsdf = &scene.material(hit.material).bsdf;
+    let bsdf = v.bsdf;
     if !split.has_connectable(bsdf) {
         return None;
     }

@@ -47,7 +47,7 @@ pub fn generate_vpls(
         };
         let mut vertex = |v: &LightVertex| {
             let hit = v.hit;
-            if split.has_connectable(&scene.material(hit.material).bsdf) {
+            if split.has_connectable(v.bsdf) {
                 tagged.borrow_mut().push((
                     subset,
                     Vpl::new(
@@ -57,7 +57,7 @@ pub fn generate_vpls(
                         v.toward_light,
                         v.beta / n,
                         VplKind::Surface {
-                            material: hit.material,
+                            bsdf: *v.bsdf,
                             wi: v.toward_light,
                         },
                     ),

@@ -8,7 +8,7 @@
 use crate::geometry::{Frame, Ray};
 use crate::integrator::RayCounts;
 use crate::light::EmissionSample;
-use crate::material::{LobeSplit, TransportMode};
+use crate::material::{Bsdf, LobeSplit, TransportMode};
 use crate::sampling::{dimensions as dim, SampleStream};
 use crate::scene::{Scene, SurfaceHit};
 use glam::Vec3;
@@ -39,6 +39,8 @@ pub struct EmitterVertex {
 pub struct LightVertex<'a> {
     /// The hit.
     pub hit: &'a SurfaceHit,
+    /// The BSDF at the hit, textures resolved.
+    pub bsdf: &'a Bsdf,
     /// Shading frame at the hit.
     pub frame: &'a Frame,
     /// Unit direction toward the previous vertex (where the light came from).
@@ -104,11 +106,13 @@ pub fn walk_light_path(
         let Some(hit) = scene.intersect(&ray) else {
             return;
         };
-        let bsdf = &scene.material(hit.material).bsdf;
+        // Textures resolved once per vertex (Scene::bsdf_at), for the visitor too.
+        let bsdf = &scene.bsdf_at(&hit);
         let toward_light = -ray.dir.normalize();
         let frame = Frame::from_normal(hit.ns);
         vertex(&LightVertex {
             hit: &hit,
+            bsdf,
             frame: &frame,
             toward_light,
             beta,
