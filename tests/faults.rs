@@ -3,7 +3,7 @@
 //! 130/143), and resumes whose settings differ.
 
 use crate::util::{
-    assert_bitwise_equal, header_samples, radiant, s, scratch, text, wait_for_checkpoint,
+    assert_bitwise_equal, header_passes, radiant, s, scratch, text, wait_for_checkpoint,
 };
 use radiant::film::{read_exr, Checkpoint};
 use std::process::{Child, Command, Output, Stdio};

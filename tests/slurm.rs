@@ -4,7 +4,7 @@
 //! renders. The merged image must be bitwise the one-process render, and a failing array must
 //! leave no image. Skipped, with the reason printed, only where Slurm cannot start (not root).
 
-use crate::util::{assert_bitwise_equal, header_samples, radiant, s, scratch, text};
+use crate::util::{assert_bitwise_equal, header_passes, radiant, s, scratch, text};
 use radiant::film::Checkpoint;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -216,7 +216,7 @@ fn a_slurm_array_render_with_a_requeued_task_merges_to_the_one_process_image_bit
         .unwrap();
     assert!(o.status.success(), "{}", text(&o));
     assert_bitwise_equal(&merged, &single);
-    assert_eq!(header_samples(&merged), 128);
+    assert_eq!(header_passes(&merged), 128);
 
     // A failing array (every task refuses its arguments) cancels the merge: no image at all.
     let bad = dir.join("bad");

@@ -3,7 +3,7 @@
 //! resumed), and the merge refuses what would give a wrong or silently incomplete image.
 
 use crate::util::{
-    assert_bitwise_equal, header_samples, oiiotool, oiiotool_diff_zero, radiant, s, scratch, text,
+    assert_bitwise_equal, header_passes, oiiotool, oiiotool_diff_zero, radiant, s, scratch, text,
     wait_for_checkpoint,
 };
 use radiant::film::{block_aligned_share, merge_parts, Checkpoint, PASS_BLOCK};
@@ -197,7 +197,7 @@ fn a_part_killed_and_resumed_merges_through_the_cli_to_the_single_process_image_
     let single = dir.join("single.exr");
     ok(&[&common[..], &["-o", s(&single)]].concat());
     assert_bitwise_equal(&merged, &single);
-    assert_eq!(header_samples(&merged), 576);
+    assert_eq!(header_passes(&merged), 576);
     // The comparison can fail: two of the three parts are another image.
     let two = dir.join("two.exr");
     ok(&[
@@ -258,7 +258,7 @@ fn merge_refuses_gaps_overlaps_and_parts_of_other_renders_by_name() {
     // With --allow-partial: the image of the passes present, with their true count.
     let t = text(&ok(&["merge", "--allow-partial", "-o", o, s(&s0), s(&s2)]));
     assert!(t.contains("passes 16..32, 48..64 are missing"), "{t}");
-    assert_eq!(header_samples(&out), 32);
+    assert_eq!(header_passes(&out), 32);
     let info = text(&oiiotool(&["--info", "-v", o]));
     assert!(
         info.contains("incomplete: missing passes 16..32, 48..64"),
@@ -328,5 +328,5 @@ fn merge_refuses_gaps_overlaps_and_parts_of_other_renders_by_name() {
     );
     // And the complete set merges.
     ok(&["merge", "-o", o, s(&s3), s(&s1), s(&s0), s(&s2)]);
-    assert_eq!(header_samples(&out), 64);
+    assert_eq!(header_passes(&out), 64);
 }

@@ -245,12 +245,13 @@ pub fn assert_bitwise_equal(a: &Path, b: &Path) {
     assert!(equal, "oiiotool --diff: {}", text(&d));
 }
 
-pub fn header_samples(exr: &Path) -> u64 {
+/// The pass count in an EXR header written by radiant (`radiant.passes`).
+pub fn header_passes(exr: &Path) -> u64 {
     let info = oiiotool(&["--info", "-v", s(exr)]);
     let t = text(&info);
     let line = t
         .lines()
-        .find(|l| l.trim_start().starts_with("radiant.samples:"))
-        .unwrap_or_else(|| panic!("no radiant.samples in {t}"));
+        .find(|l| l.trim_start().starts_with("radiant.passes:"))
+        .unwrap_or_else(|| panic!("no radiant.passes in {t}"));
     line.split('"').nth(1).unwrap().parse().unwrap()
 }
