@@ -93,7 +93,7 @@ fn block_aligned_parts_merge_to_the_single_process_render_bitwise() {
                 merged.film, whole,
                 "{integrator:?}, split {split:?}: the films differ"
             );
-            assert_eq!(merged.metadata().samples, t);
+            assert_eq!(merged.metadata().passes, t);
         }
     }
 }
