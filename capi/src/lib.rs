@@ -475,6 +475,8 @@ pub unsafe extern "C" fn radiant_scene_add_material(
             ke: vec3(m.ke),
             ni: m.ni,
             illum,
+            // No texture maps through this interface (yet): plain values.
+            ..Default::default()
         })?;
         if let Some(out) = id_out.as_mut() {
             *out = id;

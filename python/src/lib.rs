@@ -112,6 +112,8 @@ impl Material {
             ke: vec3(self.ke),
             ni: self.ni,
             illum,
+            // No texture maps through this interface (yet): plain values.
+            ..Default::default()
         })
     }
 }
