@@ -169,6 +169,7 @@ fn memory_description(s: &MemoryScene) -> SceneDescription {
         render: RenderDefaults::default(),
         mesh,
         materials: s.materials.iter().map(|(_, p)| p.clone()).collect(),
+        textures: Vec::new(),
         point_lights: s.point_lights.clone(),
         spot_lights: s.spot_lights.clone(),
         stats: LoadStats::default(),
