@@ -20,8 +20,10 @@
 //! near-specular Phong lobe that weight is `Ks (n+2)/(n+1) cos θ / P_s`, bounded by Ks·1.5/P_s
 //! whatever the exponent — the needle is sampled exactly, never evaluated at a random direction.
 //!
-//! Decision (measured, see `docs/instant-radiosity/suite/`): the threshold exponent is
-//! [`DEFAULT_NEAR_SPECULAR_EXPONENT`].
+//! Decision (measured at equal time, `scripts/ir-tuning`, `docs/instant-radiosity/suite/tuning.md`):
+//! the threshold exponent is [`DEFAULT_NEAR_SPECULAR_EXPONENT`] = 100. A Phong-500 floor has a
+//! third less error as a chain lobe than connected to VPLs; an Ns-200 floor is 6 % better
+//! connected (within the noise of one run); exponent 20 as a chain lobe loses.
 
 use super::{reflection_configuration, Bsdf, TransportMode};
 use crate::sampling::warp::{square_to_cosine_hemisphere, square_to_cosine_hemisphere_pdf};
