@@ -6,6 +6,9 @@ fn main() {
         ("DEP_EMBREE_LIBRARY", "RADIANT_EMBREE_LIBRARY"),
         ("DEP_EMBREE_LIB_DIR", "RADIANT_EMBREE_LIB_DIR"),
     ] {
-        println!("cargo:rustc-env={to}={}", std::env::var(from).unwrap_or_default());
+        println!(
+            "cargo:rustc-env={to}={}",
+            std::env::var(from).unwrap_or_default()
+        );
     }
 }

@@ -335,7 +335,10 @@ unsafe fn array<'a, T>(
 ) -> Result<&'a [T], Failure> {
     let n = count
         .checked_mul(width)
-        .filter(|n| n.checked_mul(size_of::<T>()).is_some_and(|b| b <= isize::MAX as usize))
+        .filter(|n| {
+            n.checked_mul(size_of::<T>())
+                .is_some_and(|b| b <= isize::MAX as usize)
+        })
         .ok_or_else(|| Failure::argument(format!("{what}: {count} elements is too many")))?;
     if n == 0 {
         return Ok(&[]);
@@ -385,13 +388,18 @@ pub unsafe extern "C" fn radiant_scene_open(
     err: *mut c_char,
     err_len: usize,
 ) -> *mut RadiantScene {
-    boundary(err, err_len, |_| std::ptr::null_mut(), || {
-        let name = string(path_or_embedded_name, "path_or_embedded_name")?;
-        let scene = Scene::open(name)?;
-        Ok(Box::into_raw(Box::new(RadiantScene {
-            state: SceneState::Ready(scene),
-        })))
-    })
+    boundary(
+        err,
+        err_len,
+        |_| std::ptr::null_mut(),
+        || {
+            let name = string(path_or_embedded_name, "path_or_embedded_name")?;
+            let scene = Scene::open(name)?;
+            Ok(Box::into_raw(Box::new(RadiantScene {
+                state: SceneState::Ready(scene),
+            })))
+        },
+    )
 }
 
 /// A new, empty scene to fill with meshes, materials, lights and a camera, then commit.
@@ -405,16 +413,21 @@ pub unsafe extern "C" fn radiant_scene_new(
     err: *mut c_char,
     err_len: usize,
 ) -> *mut RadiantScene {
-    boundary(err, err_len, |_| std::ptr::null_mut(), || {
-        let name = if name.is_null() {
-            ""
-        } else {
-            string(name, "name")?
-        };
-        Ok(Box::into_raw(Box::new(RadiantScene {
-            state: SceneState::Building(Box::new(SceneArrays::new(name))),
-        })))
-    })
+    boundary(
+        err,
+        err_len,
+        |_| std::ptr::null_mut(),
+        || {
+            let name = if name.is_null() {
+                ""
+            } else {
+                string(name, "name")?
+            };
+            Ok(Box::into_raw(Box::new(RadiantScene {
+                state: SceneState::Building(Box::new(SceneArrays::new(name))),
+            })))
+        },
+    )
 }
 
 /// Fills `m` with the defaults: a standard grey diffuse material (kd 0.8, ni 1.5, no name).
@@ -449,40 +462,45 @@ pub unsafe extern "C" fn radiant_scene_add_material(
     err: *mut c_char,
     err_len: usize,
 ) -> c_int {
-    boundary(err, err_len, |s| s, || {
-        let b = building(scene)?;
-        let m = reference(material, "material")?;
-        let name = if m.name.is_null() {
-            String::new()
-        } else {
-            string(m.name, "material name")?.to_string()
-        };
-        let illum = match m.kind {
-            RADIANT_MATERIAL_STANDARD => 2,
-            RADIANT_MATERIAL_MIRROR => 3,
-            RADIANT_MATERIAL_DIELECTRIC => 7,
-            k => {
-                return Err(Failure::argument(format!(
+    boundary(
+        err,
+        err_len,
+        |s| s,
+        || {
+            let b = building(scene)?;
+            let m = reference(material, "material")?;
+            let name = if m.name.is_null() {
+                String::new()
+            } else {
+                string(m.name, "material name")?.to_string()
+            };
+            let illum = match m.kind {
+                RADIANT_MATERIAL_STANDARD => 2,
+                RADIANT_MATERIAL_MIRROR => 3,
+                RADIANT_MATERIAL_DIELECTRIC => 7,
+                k => {
+                    return Err(Failure::argument(format!(
                     "material kind {k}: expected RADIANT_MATERIAL_STANDARD, _MIRROR or _DIELECTRIC"
                 )))
+                }
+            };
+            let id = b.add_material(MaterialParams {
+                name,
+                kd: vec3(m.kd),
+                ks: vec3(m.ks),
+                ns: m.ns,
+                ke: vec3(m.ke),
+                ni: m.ni,
+                illum,
+                // No texture maps through this interface (yet): plain values.
+                ..Default::default()
+            })?;
+            if let Some(out) = id_out.as_mut() {
+                *out = id;
             }
-        };
-        let id = b.add_material(MaterialParams {
-            name,
-            kd: vec3(m.kd),
-            ks: vec3(m.ks),
-            ns: m.ns,
-            ke: vec3(m.ke),
-            ni: m.ni,
-            illum,
-            // No texture maps through this interface (yet): plain values.
-            ..Default::default()
-        })?;
-        if let Some(out) = id_out.as_mut() {
-            *out = id;
-        }
-        Ok(RADIANT_OK)
-    })
+            Ok(RADIANT_OK)
+        },
+    )
 }
 
 /// Adds a triangle mesh (copied) to a scene being built. Errors name the mesh (0, 1, … in the
@@ -499,26 +517,31 @@ pub unsafe extern "C" fn radiant_scene_add_mesh(
     err: *mut c_char,
     err_len: usize,
 ) -> c_int {
-    boundary(err, err_len, |s| s, || {
-        let b = building(scene)?;
-        let m = reference(mesh, "mesh")?;
-        let (v, t) = (m.vertex_count, m.triangle_count);
-        let optional = |p: *const f32, width, what| -> Result<Option<&[f32]>, Failure> {
-            if p.is_null() {
-                Ok(None)
-            } else {
-                array(p, v, width, what).map(Some)
-            }
-        };
-        b.add_mesh(&MeshArrays {
-            positions: array(m.positions, v, 3, "mesh positions")?,
-            indices: array(m.indices, t, 3, "mesh indices")?,
-            normals: optional(m.normals, 3, "mesh normals")?,
-            uvs: optional(m.uvs, 2, "mesh uvs")?,
-            material_ids: array(m.material_ids, t, 1, "mesh material_ids")?,
-        })?;
-        Ok(RADIANT_OK)
-    })
+    boundary(
+        err,
+        err_len,
+        |s| s,
+        || {
+            let b = building(scene)?;
+            let m = reference(mesh, "mesh")?;
+            let (v, t) = (m.vertex_count, m.triangle_count);
+            let optional = |p: *const f32, width, what| -> Result<Option<&[f32]>, Failure> {
+                if p.is_null() {
+                    Ok(None)
+                } else {
+                    array(p, v, width, what).map(Some)
+                }
+            };
+            b.add_mesh(&MeshArrays {
+                positions: array(m.positions, v, 3, "mesh positions")?,
+                indices: array(m.indices, t, 3, "mesh indices")?,
+                normals: optional(m.normals, 3, "mesh normals")?,
+                uvs: optional(m.uvs, 2, "mesh uvs")?,
+                material_ids: array(m.material_ids, t, 1, "mesh material_ids")?,
+            })?;
+            Ok(RADIANT_OK)
+        },
+    )
 }
 
 /// Adds a point light to a scene being built.
@@ -533,15 +556,20 @@ pub unsafe extern "C" fn radiant_scene_add_point_light(
     err: *mut c_char,
     err_len: usize,
 ) -> c_int {
-    boundary(err, err_len, |s| s, || {
-        let b = building(scene)?;
-        let l = reference(light, "light")?;
-        b.add_point_light(PointLightDesc {
-            position: vec3(l.position),
-            intensity: vec3(l.intensity),
-        })?;
-        Ok(RADIANT_OK)
-    })
+    boundary(
+        err,
+        err_len,
+        |s| s,
+        || {
+            let b = building(scene)?;
+            let l = reference(light, "light")?;
+            b.add_point_light(PointLightDesc {
+                position: vec3(l.position),
+                intensity: vec3(l.intensity),
+            })?;
+            Ok(RADIANT_OK)
+        },
+    )
 }
 
 /// Adds a spot light to a scene being built.
@@ -556,18 +584,23 @@ pub unsafe extern "C" fn radiant_scene_add_spot_light(
     err: *mut c_char,
     err_len: usize,
 ) -> c_int {
-    boundary(err, err_len, |s| s, || {
-        let b = building(scene)?;
-        let l = reference(light, "light")?;
-        b.add_spot_light(SpotLightDesc {
-            position: vec3(l.position),
-            target: vec3(l.target),
-            intensity: vec3(l.intensity),
-            cone_angle_degrees: l.cone_angle_degrees,
-            falloff_start_degrees: l.falloff_start_degrees,
-        })?;
-        Ok(RADIANT_OK)
-    })
+    boundary(
+        err,
+        err_len,
+        |s| s,
+        || {
+            let b = building(scene)?;
+            let l = reference(light, "light")?;
+            b.add_spot_light(SpotLightDesc {
+                position: vec3(l.position),
+                target: vec3(l.target),
+                intensity: vec3(l.intensity),
+                cone_angle_degrees: l.cone_angle_degrees,
+                falloff_start_degrees: l.falloff_start_degrees,
+            })?;
+            Ok(RADIANT_OK)
+        },
+    )
 }
 
 /// Places the camera of a scene being built (required before commit).
@@ -582,17 +615,22 @@ pub unsafe extern "C" fn radiant_scene_set_camera(
     err: *mut c_char,
     err_len: usize,
 ) -> c_int {
-    boundary(err, err_len, |s| s, || {
-        let b = building(scene)?;
-        let c = reference(camera, "camera")?;
-        b.set_camera(CameraDesc {
-            eye: vec3(c.eye),
-            target: vec3(c.target),
-            up: vec3(c.up),
-            fov_y_degrees: c.fov_y_degrees,
-        })?;
-        Ok(RADIANT_OK)
-    })
+    boundary(
+        err,
+        err_len,
+        |s| s,
+        || {
+            let b = building(scene)?;
+            let c = reference(camera, "camera")?;
+            b.set_camera(CameraDesc {
+                eye: vec3(c.eye),
+                target: vec3(c.target),
+                up: vec3(c.up),
+                fov_y_degrees: c.fov_y_degrees,
+            })?;
+            Ok(RADIANT_OK)
+        },
+    )
 }
 
 /// Sets the film size a scene being built asks for (default 256 × 256); the settings of a
@@ -608,10 +646,15 @@ pub unsafe extern "C" fn radiant_scene_set_resolution(
     err: *mut c_char,
     err_len: usize,
 ) -> c_int {
-    boundary(err, err_len, |s| s, || {
-        building(scene)?.set_resolution(width, height)?;
-        Ok(RADIANT_OK)
-    })
+    boundary(
+        err,
+        err_len,
+        |s| s,
+        || {
+            building(scene)?.set_resolution(width, height)?;
+            Ok(RADIANT_OK)
+        },
+    )
 }
 
 /// Builds a scene made with `radiant_scene_new` (checks material ids, camera, emitters; builds
@@ -626,12 +669,17 @@ pub unsafe extern "C" fn radiant_scene_commit(
     err: *mut c_char,
     err_len: usize,
 ) -> c_int {
-    boundary(err, err_len, |s| s, || {
-        let built = building(scene)?.commit()?;
-        // `building` succeeded, so `scene` is a valid handle.
-        (*scene).state = SceneState::Ready(built);
-        Ok(RADIANT_OK)
-    })
+    boundary(
+        err,
+        err_len,
+        |s| s,
+        || {
+            let built = building(scene)?.commit()?;
+            // `building` succeeded, so `scene` is a valid handle.
+            (*scene).state = SceneState::Ready(built);
+            Ok(RADIANT_OK)
+        },
+    )
 }
 
 /// The film size a scene asks for, into `*width` and `*height`.
@@ -647,20 +695,25 @@ pub unsafe extern "C" fn radiant_scene_resolution(
     err: *mut c_char,
     err_len: usize,
 ) -> c_int {
-    boundary(err, err_len, |s| s, || {
-        let s = reference(scene, "scene")?;
-        let (w, h) = match &s.state {
-            SceneState::Building(b) => b.resolution(),
-            SceneState::Ready(r) => r.resolution(),
-        };
-        match (width.as_mut(), height.as_mut()) {
-            (Some(wo), Some(ho)) => {
-                (*wo, *ho) = (w, h);
-                Ok(RADIANT_OK)
+    boundary(
+        err,
+        err_len,
+        |s| s,
+        || {
+            let s = reference(scene, "scene")?;
+            let (w, h) = match &s.state {
+                SceneState::Building(b) => b.resolution(),
+                SceneState::Ready(r) => r.resolution(),
+            };
+            match (width.as_mut(), height.as_mut()) {
+                (Some(wo), Some(ho)) => {
+                    (*wo, *ho) = (w, h);
+                    Ok(RADIANT_OK)
+                }
+                _ => Err(Failure::argument("width or height is NULL")),
             }
-            _ => Err(Failure::argument("width or height is NULL")),
-        }
-    })
+        },
+    )
 }
 
 /// Fills `s` with the defaults: `RADIANT_IR`, Sobol', the scene's passes (64) and resolution, no
@@ -714,19 +767,24 @@ fn render_settings(s: &RadiantSettings, scene: &Scene) -> Result<RenderSettings,
         (w, h) if w > 0 && h > 0 => (w, h),
         (w, h) => {
             return Err(Failure::argument(format!(
-                "settings.width x height = {w}x{h}: give both, or 0 for both (the scene's resolution)"
-            )))
+            "settings.width x height = {w}x{h}: give both, or 0 for both (the scene's resolution)"
+        )))
         }
     };
     let t = s.seconds;
     let time_limit = if t == 0.0 {
         None
     } else {
-        Some(Duration::try_from_secs_f64(t).ok().filter(|d| !d.is_zero()).ok_or_else(|| {
-            Failure::argument(format!(
+        Some(
+            Duration::try_from_secs_f64(t)
+                .ok()
+                .filter(|d| !d.is_zero())
+                .ok_or_else(|| {
+                    Failure::argument(format!(
                 "settings.seconds = {t}: expected a positive number of seconds, or 0 for no limit"
             ))
-        })?)
+                })?,
+        )
     };
     Ok(RenderSettings {
         integrator,
@@ -781,34 +839,39 @@ pub unsafe extern "C" fn radiant_render(
     err: *mut c_char,
     err_len: usize,
 ) -> c_int {
-    boundary(err, err_len, |s| s, || {
-        let scene = match &reference(scene, "scene")?.state {
-            SceneState::Ready(s) => s,
-            SceneState::Building(_) => {
-                return Err(Failure::argument(
-                    "the scene is not committed; call radiant_scene_commit first",
-                ))
+    boundary(
+        err,
+        err_len,
+        |s| s,
+        || {
+            let scene = match &reference(scene, "scene")?.state {
+                SceneState::Ready(s) => s,
+                SceneState::Building(_) => {
+                    return Err(Failure::argument(
+                        "the scene is not committed; call radiant_scene_commit first",
+                    ))
+                }
+            };
+            let settings = render_settings(reference(settings, "settings")?, scene)?;
+            let (w, h) = settings.resolution.unwrap_or(scene.resolution());
+            radiant::scene::load::validate_resolution(w, h)?;
+            if rgb_out.is_null() {
+                return Err(Failure::argument("rgb_out is NULL"));
             }
-        };
-        let settings = render_settings(reference(settings, "settings")?, scene)?;
-        let (w, h) = settings.resolution.unwrap_or(scene.resolution());
-        radiant::scene::load::validate_resolution(w, h)?;
-        if rgb_out.is_null() {
-            return Err(Failure::argument("rgb_out is NULL"));
-        }
-        let mut observer = CallbackObserver {
-            progress,
-            user,
-            cancel: false,
-        };
-        let output = render(scene, &settings, &mut observer)?;
-        let image = output.film.mean();
-        let out = std::slice::from_raw_parts_mut(rgb_out, image.pixels().len() * 3);
-        for (o, p) in out.chunks_exact_mut(3).zip(image.pixels()) {
-            o.copy_from_slice(&p.to_array());
-        }
-        Ok(c_int::try_from(output.stats.passes).unwrap_or(c_int::MAX))
-    })
+            let mut observer = CallbackObserver {
+                progress,
+                user,
+                cancel: false,
+            };
+            let output = render(scene, &settings, &mut observer)?;
+            let image = output.film.mean();
+            let out = std::slice::from_raw_parts_mut(rgb_out, image.pixels().len() * 3);
+            for (o, p) in out.chunks_exact_mut(3).zip(image.pixels()) {
+                o.copy_from_slice(&p.to_array());
+            }
+            Ok(c_int::try_from(output.stats.passes).unwrap_or(c_int::MAX))
+        },
+    )
 }
 
 /// Frees a scene (NULL is ignored). No render of it may be running.
@@ -862,7 +925,10 @@ mod tests {
         let mut buf = [1 as c_char; 4];
         unsafe { write_message(buf.as_mut_ptr(), buf.len(), "aé€x") };
         // "a" (1 byte) + "é" (2 bytes) fit in 3; "€" would not.
-        assert_eq!(unsafe { CStr::from_ptr(buf.as_ptr()) }.to_str().unwrap(), "aé");
+        assert_eq!(
+            unsafe { CStr::from_ptr(buf.as_ptr()) }.to_str().unwrap(),
+            "aé"
+        );
         unsafe { write_message(buf.as_mut_ptr(), 1, "abc") };
         assert_eq!(buf[0], 0);
     }
@@ -871,9 +937,12 @@ mod tests {
     fn panics_become_internal_errors() {
         let mut buf = [0 as c_char; 128];
         let status = unsafe {
-            boundary(buf.as_mut_ptr(), buf.len(), |s| s, || -> Result<c_int, Failure> {
-                panic!("boom")
-            })
+            boundary(
+                buf.as_mut_ptr(),
+                buf.len(),
+                |s| s,
+                || -> Result<c_int, Failure> { panic!("boom") },
+            )
         };
         assert_eq!(status, RADIANT_ERROR_INTERNAL);
         let msg = unsafe { CStr::from_ptr(buf.as_ptr()) }.to_str().unwrap();

@@ -13,13 +13,13 @@
 //! The in-memory scene is built here from a `SceneDescription` directly (not through
 //! `SceneArrays`), so the C and Python array paths are compared with an independent assembly.
 
+use glam::Vec3;
 use radiant::camera::CameraDesc;
 use radiant::integrator::IntegratorKind;
 use radiant::light::{PointLightDesc, SpotLightDesc};
 use radiant::material::MaterialParams;
 use radiant::render::{render, RenderSettings, Silent};
 use radiant::scene::{LoadStats, RenderDefaults, Scene, SceneDescription, TriangleMesh};
-use glam::Vec3;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
@@ -45,8 +45,7 @@ fn quad(m: &mut Mesh, p: [[f32; 3]; 4], material: u32) {
             uv.extend([(k == 1 || k == 2) as u32 as f32, (k >= 2) as u32 as f32]);
         }
     }
-    m.indices
-        .extend([0, 1, 2, 0, 2, 3].map(|i| base + i));
+    m.indices.extend([0, 1, 2, 0, 2, 3].map(|i| base + i));
     m.material_ids.extend([material; 2]);
 }
 
@@ -70,11 +69,31 @@ fn memory_scene() -> MemoryScene {
         material_ids: vec![],
     };
     let (l, h) = (1.0f32, 2.0f32);
-    quad(&mut room, [[-l, 0., -l], [-l, 0., l], [l, 0., l], [l, 0., -l]], 0); // floor
-    quad(&mut room, [[-l, h, -l], [l, h, -l], [l, h, l], [-l, h, l]], 0); // ceiling
-    quad(&mut room, [[-l, 0., -l], [l, 0., -l], [l, h, -l], [-l, h, -l]], 0); // back
-    quad(&mut room, [[-l, 0., -l], [-l, h, -l], [-l, h, l], [-l, 0., l]], 1); // left, red
-    quad(&mut room, [[l, 0., -l], [l, 0., l], [l, h, l], [l, h, -l]], 2); // right, green
+    quad(
+        &mut room,
+        [[-l, 0., -l], [-l, 0., l], [l, 0., l], [l, 0., -l]],
+        0,
+    ); // floor
+    quad(
+        &mut room,
+        [[-l, h, -l], [l, h, -l], [l, h, l], [-l, h, l]],
+        0,
+    ); // ceiling
+    quad(
+        &mut room,
+        [[-l, 0., -l], [l, 0., -l], [l, h, -l], [-l, h, -l]],
+        0,
+    ); // back
+    quad(
+        &mut room,
+        [[-l, 0., -l], [-l, h, -l], [-l, h, l], [-l, 0., l]],
+        1,
+    ); // left, red
+    quad(
+        &mut room,
+        [[l, 0., -l], [l, 0., l], [l, h, l], [l, h, -l]],
+        2,
+    ); // right, green
     let mut things = Mesh {
         positions: vec![],
         indices: vec![],
@@ -83,9 +102,36 @@ fn memory_scene() -> MemoryScene {
         material_ids: vec![],
     };
     let y = h - 0.01;
-    quad(&mut things, [[-0.3, y, -0.3], [0.3, y, -0.3], [0.3, y, 0.3], [-0.3, y, 0.3]], 3); // light, facing down
-    quad(&mut things, [[-0.9, 0.1, -0.5], [-0.2, 0.1, -0.9], [-0.2, 1.0, -0.9], [-0.9, 1.0, -0.5]], 4); // mirror
-    quad(&mut things, [[0.2, 0.3, 0.0], [0.8, 0.3, -0.4], [0.8, 0.8, -0.4], [0.2, 0.8, 0.0]], 5); // glossy
+    quad(
+        &mut things,
+        [
+            [-0.3, y, -0.3],
+            [0.3, y, -0.3],
+            [0.3, y, 0.3],
+            [-0.3, y, 0.3],
+        ],
+        3,
+    ); // light, facing down
+    quad(
+        &mut things,
+        [
+            [-0.9, 0.1, -0.5],
+            [-0.2, 0.1, -0.9],
+            [-0.2, 1.0, -0.9],
+            [-0.9, 1.0, -0.5],
+        ],
+        4,
+    ); // mirror
+    quad(
+        &mut things,
+        [
+            [0.2, 0.3, 0.0],
+            [0.8, 0.3, -0.4],
+            [0.8, 0.8, -0.4],
+            [0.2, 0.8, 0.0],
+        ],
+        5,
+    ); // glossy
     let diffuse = |name: &str, kd: [f32; 3]| MaterialParams {
         name: name.into(),
         kd: Vec3::from_array(kd),
@@ -180,9 +226,36 @@ fn memory_description(s: &MemoryScene) -> SceneDescription {
 /// `cornell-ir-1` is what a render of `cornell-ir`'s settings cancelled after its first pass
 /// must give.
 const RENDERS: &[(&str, &str, IntegratorKind, u32, u32, u32, u64, usize)] = &[
-    ("cornell-ir", "cornell-box", IntegratorKind::Ir, 3, 48, 48, 5, 2),
-    ("cornell-ir-1", "cornell-box", IntegratorKind::Ir, 1, 48, 48, 5, 2),
-    ("memory-path", "memory", IntegratorKind::Path, 4, 40, 30, 3, 1),
+    (
+        "cornell-ir",
+        "cornell-box",
+        IntegratorKind::Ir,
+        3,
+        48,
+        48,
+        5,
+        2,
+    ),
+    (
+        "cornell-ir-1",
+        "cornell-box",
+        IntegratorKind::Ir,
+        1,
+        48,
+        48,
+        5,
+        2,
+    ),
+    (
+        "memory-path",
+        "memory",
+        IntegratorKind::Path,
+        4,
+        40,
+        30,
+        3,
+        1,
+    ),
     ("memory-ir", "memory", IntegratorKind::Ir, 2, 40, 30, 3, 2),
 ];
 
@@ -228,9 +301,12 @@ fn reference_dir() -> &'static Path {
         );
         write_f32(
             &memory.join("point_lights.f32"),
-            s.point_lights
-                .iter()
-                .flat_map(|l| l.position.to_array().into_iter().chain(l.intensity.to_array())),
+            s.point_lights.iter().flat_map(|l| {
+                l.position
+                    .to_array()
+                    .into_iter()
+                    .chain(l.intensity.to_array())
+            }),
         );
         write_f32(
             &memory.join("spot_lights.f32"),
@@ -266,7 +342,11 @@ fn reference_dir() -> &'static Path {
                 threads: Some(threads),
                 ..Default::default()
             };
-            let target = if scene == "memory" { &in_memory } else { &cornell };
+            let target = if scene == "memory" {
+                &in_memory
+            } else {
+                &cornell
+            };
             let out = render(target, &settings, &mut Silent).unwrap();
             assert_eq!(out.stats.passes, passes as u64);
             let image = out.film.mean();
@@ -295,13 +375,19 @@ fn workspace() -> &'static Path {
 }
 
 fn run(command: &mut Command) -> String {
-    let out = command.output().unwrap_or_else(|e| panic!("{command:?}: {e}"));
+    let out = command
+        .output()
+        .unwrap_or_else(|e| panic!("{command:?}: {e}"));
     let text = format!(
         "{}{}",
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
-    assert!(out.status.success(), "{command:?} failed ({}):\n{text}", out.status);
+    assert!(
+        out.status.success(),
+        "{command:?} failed ({}):\n{text}",
+        out.status
+    );
     text
 }
 
@@ -326,23 +412,35 @@ fn c_test_program(linked: &str) {
     let source = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/capi_test.c");
     let mut cc = Command::new("cc");
     cc.args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-pedantic"])
-        .args(["-fsanitize=address", "-fno-omit-frame-pointer", "-g", "-pthread"])
+        .args([
+            "-fsanitize=address",
+            "-fno-omit-frame-pointer",
+            "-g",
+            "-pthread",
+        ])
         .arg("-I")
         .arg(workspace().join("capi/include"))
         .arg(&source)
         .arg("-o")
         .arg(&exe);
     if linked == "so" {
-        cc.arg("-L").arg(&lib).arg(format!("-Wl,-rpath,{}", lib.display())).arg("-lradiant");
+        cc.arg("-L")
+            .arg(&lib)
+            .arg(format!("-Wl,-rpath,{}", lib.display()))
+            .arg("-lradiant");
     } else {
         // As radiant.h says: the archive, then Embree and the system libraries.
         cc.arg(&library);
         let embree_dir = env!("RADIANT_EMBREE_LIB_DIR");
         if !embree_dir.is_empty() {
-            cc.arg(format!("-L{embree_dir}")).arg(format!("-Wl,-rpath,{embree_dir}"));
+            cc.arg(format!("-L{embree_dir}"))
+                .arg(format!("-Wl,-rpath,{embree_dir}"));
         }
         let embree = env!("RADIANT_EMBREE_LIBRARY");
-        assert!(!embree.is_empty(), "radiant's build script named no Embree library");
+        assert!(
+            !embree.is_empty(),
+            "radiant's build script named no Embree library"
+        );
         cc.arg(format!("-l{embree}"))
             .args(["-lm", "-lpthread", "-ldl"]);
     }
@@ -367,7 +465,10 @@ fn c_test_program_with_the_static_library() {
 /// The fenced block of `language` after `heading` in README.md.
 fn readme_block(heading: &str, language: &str) -> String {
     let readme = std::fs::read_to_string(workspace().join("README.md")).unwrap();
-    let section = readme.split_once(heading).unwrap_or_else(|| panic!("README has no {heading}")).1;
+    let section = readme
+        .split_once(heading)
+        .unwrap_or_else(|| panic!("README has no {heading}"))
+        .1;
     let start = section.find(&format!("```{language}\n")).unwrap() + language.len() + 4;
     let len = section[start..].find("```").unwrap();
     section[start..start + len].to_string()
@@ -388,7 +489,10 @@ fn c_example_builds_and_runs_as_the_readme_shows() {
     let commands = readme_block("## C API", "sh");
     let mut ran = 0;
     for line in commands.lines().filter(|l| !l.starts_with("cargo ")) {
-        let text = run(Command::new("sh").arg("-c").arg(line).current_dir(workspace()));
+        let text = run(Command::new("sh")
+            .arg("-c")
+            .arg(line)
+            .current_dir(workspace()));
         println!("$ {line}\n{text}");
         ran += 1;
         if line.starts_with("target/embed-c") {

@@ -217,7 +217,9 @@ fn floats(py: Python<'_>, a: &Bound<'_, PyAny>) -> PyResult<Vec<f32>> {
 /// `name` and the index.
 fn integers(py: Python<'_>, name: &str, a: &Bound<'_, PyAny>) -> PyResult<Vec<u32>> {
     let np = py.import("numpy")?;
-    let flat = np.call_method1("asarray", (a,))?.call_method1("reshape", (-1,))?;
+    let flat = np
+        .call_method1("asarray", (a,))?
+        .call_method1("reshape", (-1,))?;
     let kind: String = flat.getattr("dtype")?.getattr("kind")?.extract()?;
     let len = flat.len()?;
     if !(kind == "i" || kind == "u" || len == 0) {
@@ -310,7 +312,8 @@ impl Scene {
             fov_y_degrees: camera.fov_y,
         })
         .map_err(error)?;
-        b.set_resolution(resolution.0, resolution.1).map_err(error)?;
+        b.set_resolution(resolution.0, resolution.1)
+            .map_err(error)?;
         let positions = floats(py, positions)?;
         let triangle_indices = integers(py, "indices", indices)?;
         let material_ids = integers(py, "material_ids", material_ids)?;
@@ -419,16 +422,17 @@ fn render<'py>(
     })?;
     let sampler = SamplerKind::from_name(sampler).ok_or_else(|| {
         let names: Vec<_> = SamplerKind::ALL.iter().map(|k| k.name()).collect();
-        Error::new_err(format!("sampler \"{sampler}\"; expected one of {}", names.join(", ")))
+        Error::new_err(format!(
+            "sampler \"{sampler}\"; expected one of {}",
+            names.join(", ")
+        ))
     })?;
     let time_limit = seconds
         .map(|t| {
             Duration::try_from_secs_f64(t)
                 .ok()
                 .filter(|d| !d.is_zero())
-                .ok_or_else(|| {
-                    Error::new_err(format!("seconds = {t}: expected a positive number"))
-                })
+                .ok_or_else(|| Error::new_err(format!("seconds = {t}: expected a positive number")))
         })
         .transpose()?;
     let settings = RenderSettings {

@@ -128,9 +128,8 @@ impl SceneArrays {
     /// # Errors
     /// What [`SpotLight::new`] refuses (target at the position, cone angle outside (0, 180], …).
     pub fn add_spot_light(&mut self, light: SpotLightDesc) -> Result<()> {
-        SpotLight::new(&light).map_err(|e| {
-            scene_error(format!("spot light {}: {e}", self.desc.spot_lights.len()))
-        })?;
+        SpotLight::new(&light)
+            .map_err(|e| scene_error(format!("spot light {}: {e}", self.desc.spot_lights.len())))?;
         self.desc.spot_lights.push(light);
         Ok(())
     }
@@ -173,7 +172,9 @@ impl SceneArrays {
         let err = |msg: String| scene_error(format!("mesh {k}: {msg}"));
         let vertices = per_vertex(m.positions.len(), 3, "positions", None).map_err(err)?;
         if vertices == 0 {
-            return Err(err("positions is empty; expected 3 floats per vertex".into()));
+            return Err(err(
+                "positions is empty; expected 3 floats per vertex".into()
+            ));
         }
         let triangles = per_vertex(m.indices.len(), 3, "indices", None).map_err(err)?;
         if triangles == 0 {
@@ -278,13 +279,16 @@ impl SceneArrays {
             .material_ids
             .iter()
             .enumerate()
-            .fold((0, 0), |(best, at), (i, &id)| {
-                if id > best {
-                    (id, i)
-                } else {
-                    (best, at)
-                }
-            });
+            .fold(
+                (0, 0),
+                |(best, at), (i, &id)| {
+                    if id > best {
+                        (id, i)
+                    } else {
+                        (best, at)
+                    }
+                },
+            );
         self.largest_material_id.push(largest);
         self.with_normals = Some(m.normals.is_some());
         Ok(k)
@@ -455,14 +459,20 @@ mod tests {
             material_ids: &m,
             ..Default::default()
         }));
-        assert!(e.contains("positions has 10 values; expected 3 per vertex"), "{e}");
+        assert!(
+            e.contains("positions has 10 values; expected 3 per vertex"),
+            "{e}"
+        );
         let e = message(s.add_mesh(&MeshArrays {
             positions: &p,
             indices: &i,
             material_ids: &[0],
             ..Default::default()
         }));
-        assert!(e.contains("material_ids has 1 entries; expected one per triangle (2)"), "{e}");
+        assert!(
+            e.contains("material_ids has 1 entries; expected one per triangle (2)"),
+            "{e}"
+        );
         let zero = [0.0f32; 12];
         let e = message(s.add_mesh(&MeshArrays {
             positions: &p,
@@ -479,7 +489,10 @@ mod tests {
             material_ids: &m,
             ..Default::default()
         }));
-        assert!(e.contains("uvs has 6 values; expected 2 per vertex (4 vertices: 8 values)"), "{e}");
+        assert!(
+            e.contains("uvs has 6 values; expected 2 per vertex (4 vertices: 8 values)"),
+            "{e}"
+        );
         // Nothing was stored by the failed calls: a material id out of range is found at commit.
         let e = message(s.description());
         assert!(e.contains("no triangles to render"), "{e}");
@@ -491,7 +504,10 @@ mod tests {
         })
         .unwrap();
         let e = message(s.commit());
-        assert!(e.contains("mesh 0: material_ids[1] = 3: expected a material id below 1"), "{e}");
+        assert!(
+            e.contains("mesh 0: material_ids[1] = 3: expected a material id below 1"),
+            "{e}"
+        );
         // … and fixed by adding the materials it names.
         for _ in 0..3 {
             s.add_material(MaterialParams::default()).unwrap();
@@ -518,7 +534,10 @@ mod tests {
             material_ids: &m,
             ..Default::default()
         }));
-        assert!(e.contains("mesh 1: has no normals but the meshes before have normals"), "{e}");
+        assert!(
+            e.contains("mesh 1: has no normals but the meshes before have normals"),
+            "{e}"
+        );
         s.add_mesh(&MeshArrays {
             positions: &p,
             indices: &[0, 1, 1, 0, 2, 1],
