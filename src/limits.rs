@@ -130,6 +130,7 @@ pub fn film_estimate(width: u32, height: u32) -> MemoryEstimate {
 pub fn vpl_bytes(
     integrator: IntegratorKind,
     vpl_paths: u32,
+    direct_vpls: u32,
     scene: &Scene,
     pixels: u64,
     passes_in_flight: u64,
@@ -137,10 +138,12 @@ pub fn vpl_bytes(
     match integrator {
         IntegratorKind::Path => 0,
         IntegratorKind::Ir | IntegratorKind::IrClamped | IntegratorKind::IrUnbounded => {
-            // VPLs: one per non-specular light-path vertex; budget 8 per path (roulette on the
-            // albedo keeps the mean near 1/(1 − albedo)); splat images only in scenes with
-            // specular materials, and the render loop caps those batches at 256 MiB.
-            let per_pass = u64::from(vpl_paths) * 8 * std::mem::size_of::<crate::vpl::Vpl>() as u64;
+            // VPLs: one per non-specular light-path vertex, budget 8 per path (roulette on the
+            // albedo keeps the mean near 1/(1 − albedo)), plus the emitter VPLs; splat images
+            // only in scenes with specular materials, and the render loop caps those batches at
+            // 256 MiB.
+            let per_pass = (u64::from(vpl_paths) * 8 + u64::from(direct_vpls))
+                * std::mem::size_of::<crate::vpl::Vpl>() as u64;
             let splat = if scene.features().specular {
                 (256u64 << 20).min(pixels * 12 * passes_in_flight)
             } else {
@@ -277,6 +280,7 @@ pub fn check_render_memory(
     scene: &Scene,
     integrator: IntegratorKind,
     vpl_paths: u32,
+    direct_vpls: u32,
     width: u32,
     height: u32,
     passes_in_flight: u64,
@@ -285,7 +289,14 @@ pub fn check_render_memory(
     let mut estimate = film_estimate(width, height);
     estimate.parts.push((
         "per-pass data".into(),
-        vpl_bytes(integrator, vpl_paths, scene, pixels, passes_in_flight),
+        vpl_bytes(
+            integrator,
+            vpl_paths,
+            direct_vpls,
+            scene,
+            pixels,
+            passes_in_flight,
+        ),
     ));
     check(
         &format!("a {width}x{height} render"),

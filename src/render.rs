@@ -358,6 +358,9 @@ pub fn render(
                 ir_settings(settings)
                     .vpl_paths
                     .unwrap_or(crate::integrator::instant_radiosity::DEFAULT_VPL_PATHS),
+                ir_settings(settings)
+                    .direct_vpls
+                    .unwrap_or(samples_per_pass(settings)),
                 width,
                 height,
                 MAX_BATCH_PASSES,

@@ -65,6 +65,10 @@ pub struct RenderArgs {
     /// Instant radiosity: camera samples per pixel per pass, each with its own interleaved VPL subset.
     #[arg(long, value_name = "S")]
     pub samples_per_pass: Option<u32>,
+    /// Instant radiosity: emitter VPLs per pass (the direct light), from a sequence of their own
+    /// [default: one per camera sample of the pass].
+    #[arg(long, value_name = "N")]
+    pub direct_vpls: Option<u32>,
     /// Instant radiosity: caustic light paths per pass, per pixel of the film [default: 1].
     #[arg(long, value_name = "K")]
     pub caustic_paths: Option<f32>,
@@ -498,6 +502,7 @@ pub fn settings_from(args: &RenderArgs, scene: &Scene) -> Result<RenderSettings>
         ir: radiant::integrator::IrSettings {
             bound: args.bound,
             vpl_paths: args.vpl_paths,
+            direct_vpls: args.direct_vpls,
             samples_per_pass: args.samples_per_pass,
             caustic_paths_per_pixel: args.caustic_paths,
             caustics: args.caustics,

@@ -17,10 +17,17 @@
 //! "biased result of only bounding", darker in corners; `ir-unbounded` is the raw VPL estimator.
 //!
 //! Decisions:
-//! - **Direct light is in the VPL sum**: the emitter vertices of the light paths are VPLs (the
-//!   point lights approximating the area light, as in the accumulation buffer), so the clamp
-//!   bounds them too, and the residual recursion adds L_e(h→y) at emitter hits: emission is counted
-//!   exactly once either way (no separate next-event estimation).
+//! - **Direct light is in the VPL sum**: emitter VPLs are the point lights approximating the area
+//!   lights, as in the accumulation buffer, so the clamp bounds them too, and the residual
+//!   recursion adds L_e(h→y) at emitter hits: emission is counted exactly once either way (no
+//!   separate next-event estimation).
+//! - **The emitter VPLs are a set of their own**: N_e per pass from the direct-light sequence
+//!   (default one per camera sample, N_e = S), not the light paths' first vertices, so the
+//!   points on the lights are counted apart from the paths. Measured on the Cornell box at 256²
+//!   (docs/performance.md): with one emitter VPL per light path they were 35 % of the shadow rays
+//!   but 0.2 % of the image variance (ir-clamped, variance over seeds: direct-only 0.0033,
+//!   indirect-only 1.125, both 1.129); with N_e = S the shadow rays fall to 0.73× and the
+//!   RMSE at equal passes stays within 1 %.
 //! - **What is bounded: G alone**, not the whole kernel f_r·f_vpl·G. Glossy VPLs stay spiky (that
 //!   is variance, not bias), but the residual is then exactly the integral above, with no BSDF at
 //!   the far end to bound. Point and spot lights are never bounded: no residual ray can hit a
@@ -43,6 +50,7 @@
 //! |-------------|------------------------------------------------------|------------------|
 //! | `bound`     | b, in 1/length² of the scene's units                 | (5/D)²           |
 //! | `vpl_paths` | light paths per pass (N)                             | 32               |
+//! | `direct_vpls` | emitter VPLs per pass (N_e), the direct light      | S                |
 //! | `subsets`   | camera samples per pixel per pass = VPL subsets (S)  | 8                |
 //! | `shadow_cull` | culling threshold T relative to the receiver's VPL sum (`cull`) | 0 (off) |
 //!
@@ -128,6 +136,8 @@ pub struct InstantRadiosity {
     automatic: bool,
     paths: u32,
     subsets: u32,
+    /// Emitter VPLs per pass (N_e).
+    direct: u32,
     split: LobeSplit,
     /// Some material of the scene has a chain lobe: gathering and caustics are needed.
     chains: bool,
@@ -311,6 +321,12 @@ impl InstantRadiosity {
                 "--samples-per-pass {subsets}: expected 1 to --vpl-paths ({paths}), one VPL subset per camera sample"
             )));
         }
+        let direct = ir.direct_vpls.unwrap_or(subsets);
+        if direct == 0 {
+            return Err(Error::Settings(
+                "--direct-vpls must be at least 1: the emitter VPLs are the direct light".into(),
+            ));
+        }
         if let Some(b) = ir.bound {
             if !(b > 0.0) || b.is_nan() {
                 return Err(Error::Settings(format!(
@@ -360,6 +376,7 @@ impl InstantRadiosity {
             automatic,
             paths,
             subsets,
+            direct,
             split,
             chains,
             caustic_density,
@@ -437,7 +454,8 @@ impl InstantRadiosity {
             String::new()
         };
         format!(
-            "instant radiosity: {} light paths/pass from {} lights, {} samples/pixel/pass in interleaved VPL subsets, {}{}, {}, {}",
+            "instant radiosity: {} emitter VPLs + {} light paths/pass from {} lights, {} samples/pixel/pass in interleaved VPL subsets, {}{}, {}, {}",
+            self.direct,
             self.paths,
             scene.lights().lights().len(),
             self.subsets,
@@ -460,7 +478,15 @@ impl InstantRadiosity {
         camera: &Camera,
         pass: u64,
     ) -> VplPass {
-        let mut data = generate_vpls(scene, &self.split, sampler, pass, self.paths, self.subsets);
+        let mut data = generate_vpls(
+            scene,
+            &self.split,
+            sampler,
+            pass,
+            self.paths,
+            self.subsets,
+            self.direct,
+        );
         data.camera = Some(*camera);
         if self.caustics.light_paths > 0 {
             let (splats, rays) =

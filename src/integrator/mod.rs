@@ -139,6 +139,8 @@ pub struct IrSettings {
     pub vpl_paths: Option<u32>,
     /// Camera samples per pixel per pass (= interleaved VPL subsets).
     pub samples_per_pass: Option<u32>,
+    /// Emitter VPLs (direct light) per pass (None: one per camera sample of the pass).
+    pub direct_vpls: Option<u32>,
     /// Caustic light paths per pass, per pixel of the film.
     pub caustic_paths_per_pixel: Option<f32>,
     /// How caustics are estimated (None: MIS of light tracing and camera gathering).

@@ -120,12 +120,15 @@ pub struct Sampler {
     light_key: u64,
     /// `hash_combine(seed, CAUSTIC_PATHS)`.
     caustic_key: u64,
+    /// `hash_combine(seed, DIRECT_LIGHTS)`.
+    direct_key: u64,
 }
 
 /// Tags separating the camera and light-path key spaces.
 const CAMERA_PATHS: u64 = 0x6361_6d65_7261;
 const LIGHT_PATHS: u64 = 0x6c69_6768_7400;
 const CAUSTIC_PATHS: u64 = 0x6361_7573_7463;
+const DIRECT_LIGHTS: u64 = 0x6469_7265_6374;
 
 /// The per-kind state of one stream.
 #[derive(Clone, Copy, Debug)]
@@ -158,6 +161,7 @@ impl Sampler {
             camera_key: hash_combine(seed, CAMERA_PATHS),
             light_key: hash_combine(seed, LIGHT_PATHS),
             caustic_key: hash_combine(seed, CAUSTIC_PATHS),
+            direct_key: hash_combine(seed, DIRECT_LIGHTS),
         }
     }
 
@@ -230,6 +234,13 @@ impl Sampler {
     /// independent estimates.
     pub fn caustic_path(&self, index: u64) -> SampleStream {
         self.global_path(self.caustic_key, index)
+    }
+
+    /// Stream of emitter VPL number `index` (instant radiosity's direct light): a sequence of its
+    /// own, scrambled independently of the light paths, so that the number of points on the
+    /// lights is chosen apart from the number of paths and each set stays a whole sequence.
+    pub fn direct_light(&self, index: u64) -> SampleStream {
+        self.global_path(self.direct_key, index)
     }
 
     /// Point `index` of the global sequence keyed `light` (the seed hashed with its domain).

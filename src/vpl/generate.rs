@@ -1,6 +1,6 @@
 //! Tracing the light paths of one pass into VPLs.
 
-use super::walk::{walk_light_path, EmitterVertex, LightVertex};
+use super::walk::{sample_emitter_vertex, walk_light_path, EmitterVertex, LightVertex};
 use super::{Vpl, VplKind, VplPass};
 use crate::integrator::RayCounts;
 use crate::light::Light;
@@ -8,12 +8,21 @@ use crate::material::LobeSplit;
 use crate::sampling::Sampler;
 use crate::scene::Scene;
 use glam::Vec3;
-use std::cell::RefCell;
 
-/// The VPLs of pass `pass`: light paths `[pass·N, (pass+1)·N)` of the sampler's light-path
-/// sequence, grouped into `subsets` interleaved subsets. A VPL sits on every emitter vertex and on
-/// every surface vertex with a connectable lobe ([`LobeSplit`]), and radiates through those lobes
-/// only.
+/// The VPLs of pass `pass`, grouped into `subsets` interleaved subsets:
+///
+/// - **direct light**: `direct` emitter VPLs, points `[pass·N_e, (pass+1)·N_e)` of the sampler's
+///   direct-light sequence ([`Sampler::direct_light`]), each a light chosen by power and a point
+///   on it, of flux 1/(N_e p_light p_A); emitter VPL e is in subset e mod S;
+/// - **indirect light**: light paths `[pass·N, (pass+1)·N)` of the light-path sequence; a VPL sits
+///   on every surface vertex with a connectable lobe ([`LobeSplit`]), radiating through those
+///   lobes only, and path j's VPLs are in subset j mod S. The paths' own emitter vertices only
+///   start them.
+///
+/// Why two sequences: on the Cornell box the emitter VPLs of the light paths were 35 % of the
+/// shadow rays and carried 0.2 % of the image's variance (docs/performance.md), so the number of
+/// points on the lights is set apart from the number of paths. Either set alone is an unbiased
+/// estimate of its part of the light, so the sum is too.
 pub fn generate_vpls(
     scene: &Scene,
     split: &LobeSplit,
@@ -21,35 +30,42 @@ pub fn generate_vpls(
     pass: u64,
     paths: u32,
     subsets: u32,
+    direct: u32,
 ) -> VplPass {
     let subsets = subsets.clamp(1, paths.max(1));
     let mut rays = RayCounts::default();
-    // Both visitors of a walk append to it, in the walk's order.
-    let tagged: RefCell<Vec<(u32, Vpl)>> = RefCell::new(Vec::with_capacity(paths as usize * 4));
+    let mut tagged: Vec<(u32, Vpl)> = Vec::with_capacity(direct as usize + paths as usize * 4);
+    // ---- direct light: points on the emitters -----------------------------------------------
+    let n_e = direct as f32;
+    for e in 0..direct {
+        let mut stream = sampler.direct_light(pass * direct as u64 + e as u64);
+        let Some(v) = sample_emitter_vertex(scene, &mut stream) else {
+            continue;
+        };
+        let light = &scene.lights().lights()[v.light];
+        let vpl = Vpl::new(
+            v.emission.p,
+            v.emission.n,
+            v.emission.n,
+            v.emission.n,
+            Vec3::splat(1.0 / (n_e * v.pmf * v.emission.pdf_pos)),
+            VplKind::Emitter {
+                light: v.light as u32,
+                delta: light.is_delta(),
+            },
+        );
+        // An area light's L_e is the same toward every point in front of it.
+        let vpl = match light {
+            Light::Area(a) => vpl.radiating_uniformly(a.le),
+            _ => vpl,
+        };
+        tagged.push((e % subsets, vpl));
+    }
+    // ---- indirect light: the light paths' surface vertices ------------------------------------
     let n = paths as f32;
     for j in 0..paths {
         let subset = j % subsets;
         let mut stream = sampler.light_path(pass * paths as u64 + j as u64);
-        let mut emitter = |e: &EmitterVertex| {
-            let light = &scene.lights().lights()[e.light];
-            let vpl = Vpl::new(
-                e.emission.p,
-                e.emission.n,
-                e.emission.n,
-                e.emission.n,
-                Vec3::splat(1.0 / (n * e.pmf * e.emission.pdf_pos)),
-                VplKind::Emitter {
-                    light: e.light as u32,
-                    delta: light.is_delta(),
-                },
-            );
-            // An area light's L_e is the same toward every point in front of it.
-            let vpl = match light {
-                Light::Area(a) => vpl.radiating_uniformly(a.le),
-                _ => vpl,
-            };
-            tagged.borrow_mut().push((subset, vpl))
-        };
         let mut vertex = |v: &LightVertex| {
             let hit = v.hit;
             if split.has_connectable(v.bsdf) {
@@ -68,7 +84,7 @@ pub fn generate_vpls(
                     Some(f) => vpl.radiating_uniformly(f),
                     None => vpl,
                 };
-                tagged.borrow_mut().push((subset, vpl));
+                tagged.push((subset, vpl));
             }
         };
         walk_light_path(
@@ -76,12 +92,12 @@ pub fn generate_vpls(
             split,
             &mut stream,
             &mut rays,
-            &mut emitter,
+            &mut |_: &EmitterVertex| {},
             &mut vertex,
         );
     }
-    let mut tagged = tagged.into_inner();
-    // Stable: within a subset, VPLs stay in path order, so sums are deterministic.
+    // Stable: within a subset, the emitter VPLs in sequence order, then the paths' VPLs in path
+    // order, so sums are deterministic.
     tagged.sort_by_key(|(s, _)| *s);
     let mut subset_start = vec![0usize; subsets as usize + 1];
     for (s, _) in &tagged {
@@ -97,5 +113,52 @@ pub fn generate_vpls(
         caustics: None,
         camera: None,
         rays,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sampling::SamplerKind;
+
+    /// The emitter VPLs are exactly the N_e points of the direct-light sequence, in subsets
+    /// e mod S, and their fluxes estimate the lights' area: on the Cornell box's two light
+    /// triangles, chosen by power (equal L_e, so p_light = A_l / A) and uniformly by area
+    /// (p_A = 1 / A_l), each carries 1 / (N_e p_light p_A) = A / N_e exactly.
+    #[test]
+    fn emitter_vpls_are_the_direct_light_sequence() {
+        let scene = Scene::embedded("cornell-box").unwrap();
+        let area: f32 = scene
+            .lights()
+            .lights()
+            .iter()
+            .map(|l| match l {
+                Light::Area(a) => a.area,
+                _ => panic!("the Cornell box has area lights only"),
+            })
+            .sum();
+        let sampler = Sampler::new(SamplerKind::Sobol, 3, (16, 16));
+        let split = LobeSplit::default();
+        for (direct, subsets) in [(5u32, 2u32), (8, 8), (1, 4)] {
+            for pass in 0..3 {
+                let vpls = generate_vpls(&scene, &split, &sampler, pass, 16, subsets, direct);
+                let mut per_subset = vec![0u32; subsets as usize];
+                for s in 0..subsets as usize {
+                    for v in vpls.subset(s) {
+                        if let VplKind::Emitter { .. } = v.kind {
+                            per_subset[s] += 1;
+                            let expected = area / direct as f32;
+                            assert!((v.flux.x - expected).abs() <= 1e-4 * expected, "{v:?}");
+                        }
+                    }
+                }
+                let expected: Vec<u32> = (0..subsets)
+                    .map(|s| (s..direct).step_by(subsets as usize).count() as u32)
+                    .collect();
+                assert_eq!(per_subset, expected, "N_e {direct}, S {subsets}");
+                // The light paths add their surface VPLs.
+                assert!(vpls.vpls.len() > direct as usize);
+            }
+        }
     }
 }

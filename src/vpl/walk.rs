@@ -51,6 +51,26 @@ pub struct LightVertex<'a> {
     pub chain: Option<ChainOrigin>,
 }
 
+/// The first vertex of the light path of `stream`: a light chosen by power, a point on it and a
+/// direction leaving it (the light-path dimensions of ARCHITECTURE.md); `None` when the sample
+/// carries nothing (zero power or density).
+pub fn sample_emitter_vertex(scene: &Scene, stream: &mut SampleStream) -> Option<EmitterVertex> {
+    let lights = scene.lights();
+    stream.seek(dim::LIGHT_PATH_CHOICE);
+    let u_choice = stream.next_1d();
+    stream.seek(dim::LIGHT_PATH_POSITION);
+    let u_position = stream.next_2d();
+    stream.seek(dim::LIGHT_PATH_DIRECTION);
+    let u_direction = stream.next_2d();
+    let (light, pmf, _) = lights.sample(u_choice)?;
+    let emission = lights.lights()[light].sample_emission(u_position, u_direction)?;
+    (pmf > 0.0 && emission.pdf_pos > 0.0).then_some(EmitterVertex {
+        light,
+        pmf,
+        emission,
+    })
+}
+
 /// Walks the light path of `stream` (dimensions of ARCHITECTURE.md's light-path table):
 /// `emitter` sees its first vertex, `vertex` every surface vertex it reaches.
 #[allow(clippy::too_many_arguments)]
@@ -62,29 +82,16 @@ pub fn walk_light_path(
     emitter: &mut dyn FnMut(&EmitterVertex),
     vertex: &mut dyn FnMut(&LightVertex),
 ) {
-    let lights = scene.lights();
-    stream.seek(dim::LIGHT_PATH_CHOICE);
-    let u_choice = stream.next_1d();
-    stream.seek(dim::LIGHT_PATH_POSITION);
-    let u_position = stream.next_2d();
-    stream.seek(dim::LIGHT_PATH_DIRECTION);
-    let u_direction = stream.next_2d();
-
-    let Some((li, pmf, _)) = lights.sample(u_choice) else {
+    let Some(e) = sample_emitter_vertex(scene, stream) else {
         return;
     };
-    let light = &lights.lights()[li];
-    let Some(emission) = light.sample_emission(u_position, u_direction) else {
-        return;
-    };
-    if !(pmf > 0.0 && emission.pdf_pos > 0.0) {
-        return;
-    }
-    emitter(&EmitterVertex {
+    emitter(&e);
+    let EmitterVertex {
         light: li,
         pmf,
         emission,
-    });
+    } = e;
+    let light = &scene.lights().lights()[li];
     // α₁ = L_e |cos| / (p_light p_A p_ω).
     let mut beta = emission.weight / pmf;
     if !(beta.max_element() > 0.0 && beta.is_finite()) {
