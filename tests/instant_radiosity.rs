@@ -292,3 +292,52 @@ fn shadow_ray_culling_traces_fewer_rays_and_keeps_the_mean() {
         );
     }
 }
+
+/// The emitter VPLs are a sequence of their own (`--direct-vpls`): their number changes the
+/// shadow rays and the noise, never the mean. One emitter VPL per pass (so 7 of the 8 camera
+/// samples see none: only the pixel's whole pass is unbiased) against 64 (8 per sample), on the
+/// Cornell box and on the light next to a wall, where most of the direct light near the light is
+/// bounded away and comes back through residual rays; image means within 4 combined standard
+/// errors (pseudo-random sampler, independent seeds, the spread of the passes).
+#[test]
+fn the_number_of_emitter_vpls_changes_the_noise_not_the_mean() {
+    use radiant::render::{render, Silent};
+    for name in ["cornell-box", "stiff/light-near-wall"] {
+        let scene = if name == "cornell-box" {
+            Scene::embedded(name).unwrap()
+        } else {
+            Scene::load(
+                &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                    .join("scenes")
+                    .join(name),
+            )
+            .unwrap()
+        };
+        let run = |direct: u32, seed: u64| {
+            let mut s = settings(IntegratorKind::Ir, SamplerKind::Random, 64, seed, 32);
+            s.ir.direct_vpls = Some(direct);
+            let out = render(&scene, &s, &mut Silent).unwrap();
+            let image = out.film.mean();
+            assert_eq!(
+                out.stats.rays.invalid_samples + image.invalid_values() as u64,
+                0
+            );
+            let se = out.film.variance_of_image_mean().map(f64::sqrt);
+            (image.mean(), se, out.stats.rays.shadow)
+        };
+        let (few, few_se, few_rays) = run(1, 31);
+        let (many, many_se, many_rays) = run(64, 32);
+        eprintln!(
+            "{name}: 1 emitter VPL {few:?} ± {few_se:?} ({few_rays} shadow rays); 64 {many:?} ± {many_se:?} ({many_rays})"
+        );
+        assert!(few_rays < many_rays, "{name}: {few_rays} vs {many_rays}");
+        let sigma = (few_se * few_se + many_se * many_se).map(f64::sqrt);
+        assert_within(
+            &format!("{name}: 1 vs 64 emitter VPLs"),
+            few,
+            many,
+            sigma,
+            4.0,
+        );
+    }
+}

@@ -24,17 +24,16 @@
 //! - **The emitter VPLs are a set of their own**: N_e per pass from the direct-light sequence
 //!   (default one per camera sample, N_e = S), not the light paths' first vertices, so the
 //!   points on the lights are counted apart from the paths. Measured on the Cornell box at 256²
-//!   (docs/performance.md): with one emitter VPL per light path they were 35 % of the shadow rays
-//!   but 0.2 % of the image variance (ir-clamped, variance over seeds: direct-only 0.0033,
-//!   indirect-only 1.125, both 1.129); with N_e = S the shadow rays fall to 0.73× and the
-//!   RMSE at equal passes stays within 1 %.
-//! - **What is bounded: G alone**, not the whole kernel f_r·f_vpl·G. Glossy VPLs stay spiky (that
-//!   is variance, not bias), but the residual is then exactly the integral above, with no BSDF at
-//!   the far end to bound. Point and spot lights are never bounded: no residual ray can hit a
-//!   point, so their clamped-away energy could not be added back.
-//! - **Interleaving**: each pass takes S camera samples per pixel; sample i connects to VPL subset
-//!   i (light paths j ≡ i mod S), weighted by S. The total shadow rays per pixel and pass stay the
-//!   number of VPLs, while anti-aliasing gets S samples (Keller & Heidrich, "Interleaved Sampling").
+//!   (`scripts/ir-efficiency`, docs/performance.md "Third round"): at 32 paths per pass the
+//!   shadow rays fall from 33.1 M to 24.1 M per 8 passes while the non-emitter RMSE at equal
+//!   passes moves from 0.00478 to 0.00483; at 48 paths, 4, 8 and 16 emitter VPLs per pass give
+//!   0.00411, 0.00392 and 0.00388: the direct light is a small part of the noise.
+//! - **Six light paths per camera sample** (N = 48, S = 8): once the emitter VPLs are a set of
+//!   their own, a path costs only its surface VPLs' shadow rays. On the Cornell box at 256²,
+//!   where the VPL set's noise is most of the image's, 48 paths reached 0.76× the MSE × seconds
+//!   of 32, and 64 were within the run's noise of 48; at 64², where the per-sample noise
+//!   weighs more, 48 cost 7 % more than 32 and 64 the same. Production images are larger than
+//!   64², so the default follows 256².
 //! - **The automatic bound** b = (5 / D)², D the scene's bounding-box diagonal: residual rays are
 //!   at most D/5 long. G scales as 1/length², so b scales with the scene, and a scaled scene
 //!   renders the same image (tested). The factor was chosen by equal-time error on the Cornell
@@ -49,12 +48,12 @@
 //! | name        | meaning                                              | default          |
 //! |-------------|------------------------------------------------------|------------------|
 //! | `bound`     | b, in 1/length² of the scene's units                 | (5/D)²           |
-//! | `vpl_paths` | light paths per pass (N)                             | 32               |
+//! | `vpl_paths` | light paths per pass (N)                             | 48               |
 //! | `direct_vpls` | emitter VPLs per pass (N_e), the direct light      | S                |
 //! | `subsets`   | camera samples per pixel per pass = VPL subsets (S)  | 8                |
 //! | `shadow_cull` | culling threshold T relative to the receiver's VPL sum (`cull`) | 0 (off) |
 //!
-//! A render bounded by time alone takes passes of S = 2, N = 8 (`crate::render::ir_settings`).
+//! A render bounded by time alone takes passes of S = 2, N = 12 (`crate::render::ir_settings`).
 
 use super::gather::{uniform_contributions, ReceiverLanes, UniformVpl};
 use super::{contributes, IrSettings, RayCounts};
@@ -75,8 +74,8 @@ use glam::Vec3;
 pub const SAFETY_DEPTH: u32 = 1024;
 /// Default caustic light paths per pass, per pixel of the film (M = this × width × height).
 pub const DEFAULT_CAUSTIC_PATHS_PER_PIXEL: f32 = 1.0;
-/// Default light paths per pass.
-pub const DEFAULT_VPL_PATHS: u32 = 32;
+/// Default light paths per pass: 6 per camera sample (see the module doc's decisions).
+pub const DEFAULT_VPL_PATHS: u32 = 48;
 /// Default camera samples per pixel per pass (= VPL subsets).
 pub const DEFAULT_SUBSETS: u32 = 8;
 /// Default shadow-ray culling threshold, relative to the receiver's unoccluded VPL sum.

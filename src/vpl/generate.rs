@@ -19,10 +19,11 @@ use glam::Vec3;
 ///   lobes only, and path j's VPLs are in subset j mod S. The paths' own emitter vertices only
 ///   start them.
 ///
-/// Why two sequences: on the Cornell box the emitter VPLs of the light paths were 35 % of the
-/// shadow rays and carried 0.2 % of the image's variance (docs/performance.md), so the number of
-/// points on the lights is set apart from the number of paths. Either set alone is an unbiased
-/// estimate of its part of the light, so the sum is too.
+/// Why two sequences: on the Cornell box at 256² an emitter VPL on every light path cost 27 % of
+/// the shadow rays (33.1 M against 24.1 M per 8 passes with one per camera sample) for a part of
+/// the noise that 4 to 16 emitter VPLs per pass change by 6 % (docs/performance.md, "Third
+/// round"), so the number of points on the lights is set apart from the number of paths. Either
+/// set alone is an unbiased estimate of its part of the light, so the sum is too.
 pub fn generate_vpls(
     scene: &Scene,
     split: &LobeSplit,

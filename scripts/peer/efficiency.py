@@ -1,0 +1,113 @@
+"""Equal-quality efficiency of radiant settings (run by scripts/ir-efficiency).
+
+For one scene and several settings ("NAME=FLAGS", FLAGS passed to `radiant render`; a first word
+"@BINARY" renders that setting with another radiant binary, e.g. an older commit's): each
+setting renders with seeds 1 and 2 (deterministic images), then with seed 1 again for
+ROUNDS − 1 more rounds, the settings alternating within each round so that the machine's drift
+falls on all of them alike. Printed per setting: the median render seconds (from the EXR
+header, so loading and writing are not counted) with their range, the RMSE over the pixels that
+do not see an emitter against the cached Mitsuba reference of scripts/peer-mitsuba (seeds 1 and 2,
+the reference's own variance subtracted), and MSE × seconds, the inverse of the efficiency,
+relative to the first setting: below 1 is better at equal time; and the variance of one render
+from the two seeds, Σ (A − B)² / 2 over the values of the pixels that do not see an emitter,
+which needs no reference and so also
+measures a biased setting's noise (`--integrator ir-clamped`).
+
+Why MSE × seconds and fixed pass counts rather than equal-time renders: an unbiased estimator's
+MSE falls as 1/time, so the product compares settings at any budget; the images and their
+errors are then exactly reproducible, and only the seconds carry the machine's noise, which the
+median over rounds and the alternation reduce (the range shows what is left).
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import mitsuba_scene
+import peer
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("settings", nargs="+", metavar="NAME=FLAGS")
+    p.add_argument("--scene", default="cornell-box@256x256", help="SCENE@WxH (default %(default)s)")
+    p.add_argument("--reference-spp", type=int, default=16384)
+    p.add_argument("--rounds", type=int, default=3)
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--radiant", type=Path, default=peer.ROOT / "target" / "release" / "radiant")
+    args = p.parse_args(argv)
+    settings = []
+    for s in args.settings:
+        name, eq, flags = s.partition("=")
+        if not eq or not name:
+            p.error(f"{s}: expected NAME=FLAGS")
+        words = shlex.split(flags)
+        binary = args.radiant
+        if words and words[0].startswith("@"):
+            binary, words = Path(words[0][1:]), words[1:]
+        settings.append((name, binary, words))
+
+    import mitsuba as mi
+    mi.set_variant("llvm_ad_rgb")
+    path, resolution = peer.scene_arg(args.scene)
+    scene = mitsuba_scene.load(path, resolution)
+    w, h = scene.resolution
+    work = peer.ROOT / "target" / "peer" / "scenes" / f"{scene.name}-{w}x{h}"
+    xml, digest = mitsuba_scene.write(scene, work)
+    m = peer.Mitsuba(xml, args.threads)
+    keep = ~m.emitter_mask()
+    refs = peer.ROOT / "target" / "peer" / "references"
+    refs.mkdir(parents=True, exist_ok=True)
+    ref = peer.render_reference(
+        m, refs / f"{scene.name}-{w}x{h}-{args.reference_spp}spp-{digest}.npz", args.reference_spp)
+
+    host = peer.machine()
+    print(f"# {scene.name} {w}x{h}, {args.threads} threads, {host.get('model', '?')}, "
+          f"{host.get('cpus', '?')} CPUs; load before: {peer.uptime()}")
+    print()
+    times = {name: [] for name, _, _ in settings}
+    mse = {}
+    variance = {}
+    for r in range(args.rounds):
+        for name, binary, words in settings:
+            seeds = (1, 2) if r == 0 else (1,)
+            images = []
+            for seed in seeds:
+                out = work / f"efficiency-{name}-{seed}.exr"
+                cmd = [str(binary), "render", str(scene.source), "--resolution", f"{w}x{h}",
+                       "--threads", str(args.threads), "--seed", str(seed), "--progress", "none",
+                       "-o", str(out), *words]
+                done = subprocess.run(cmd, capture_output=True, text=True)
+                if done.returncode != 0:
+                    raise SystemExit(f"ir-efficiency: {shlex.join(cmd)} failed:\n{done.stderr}")
+                image, meta = peer.read_exr(out)
+                times[name].append(float(meta["renderTimeSeconds"]))
+                images.append(image)
+            if r == 0:
+                mse[name] = float(np.mean([peer.rmse(i, ref, keep)[0] ** 2 for i in images]))
+                variance[name] = float(((images[0] - images[1]) ** 2 / 2)[keep].sum())
+    print("| setting | flags | seconds, median (range) | non-emitter RMSE | MSE × s | relative "
+          "| seed variance |")
+    print("|---|---|---|---|---|---|---|")
+    first = None
+    for name, binary, words in settings:
+        t = statistics.median(times[name])
+        product = mse[name] * t
+        first = first or product
+        flags = shlex.join(words) + ("" if binary == args.radiant else f" ({binary})")
+        print(f"| {name} | `{flags}` | {t:.2f} ({min(times[name]):.2f}–{max(times[name]):.2f}) "
+              f"| {np.sqrt(mse[name]):.5f} | {product:.3e} | {product / first:.2f} "
+              f"| {variance[name]:.3f} |")
+    print()
+    print(f"load after: {peer.uptime()}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
