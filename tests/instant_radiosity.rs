@@ -132,12 +132,7 @@ fn bounding_darkens_creases_and_residual_rays_restore_them() {
 #[test]
 fn ir_agrees_with_path_tracer_on_specular_and_glossy_boxes() {
     for name in ["cornell-specular", "cornell-glossy"] {
-        let scene = Scene::load(
-            &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("scenes")
-                .join(name),
-        )
-        .unwrap();
+        let scene = scene_named(name);
         crate::util::assert_ir_agrees_with_path(
             name,
             &scene,
@@ -242,53 +237,66 @@ fn caustic_strategies_agree_and_their_mis_combination_has_the_lowest_variance() 
     assert!(failures.is_empty(), "{failures:#?}");
 }
 
+/// The embedded Cornell box, or a scene of `scenes/` by its folder.
+fn scene_named(name: &str) -> Scene {
+    if name == "cornell-box" {
+        Scene::embedded(name).unwrap()
+    } else {
+        Scene::load(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("scenes")
+                .join(name),
+        )
+        .unwrap()
+    }
+}
+
+/// Two `ir` renders of `scene` (64 passes, 32², pseudo-random sampler) that differ by `tweak`'s
+/// setting a or b and by their seeds: asserts that their image means agree within 4 combined
+/// standard errors (the spread of the passes) and returns the shadow rays of each.
+fn same_mean_with(
+    what: &str,
+    scene: &Scene,
+    tweak: impl Fn(&mut RenderSettings, bool),
+) -> (u64, u64) {
+    use radiant::render::{render, Silent};
+    let run = |b: bool, seed: u64| {
+        let mut s = settings(IntegratorKind::Ir, SamplerKind::Random, 64, seed, 32);
+        tweak(&mut s, b);
+        let out = render(scene, &s, &mut Silent).unwrap();
+        let image = out.film.mean();
+        assert_eq!(
+            out.stats.rays.invalid_samples + image.invalid_values() as u64,
+            0
+        );
+        let se = out.film.variance_of_image_mean().map(f64::sqrt);
+        (image.mean(), se, out.stats.rays.shadow)
+    };
+    let (a, a_se, a_rays) = run(false, 21);
+    let (b, b_se, b_rays) = run(true, 22);
+    eprintln!(
+        "{what}: {a:?} ± {a_se:?} ({a_rays} shadow rays) against {b:?} ± {b_se:?} ({b_rays})"
+    );
+    let sigma = (a_se * a_se + b_se * b_se).map(f64::sqrt);
+    assert_within(what, b, a, sigma, 4.0);
+    (a_rays, b_rays)
+}
+
 /// Shadow-ray culling (`--shadow-cull`) is unbiased and saves rays: at an aggressive threshold
 /// (terms below 30 % of the receiver's VPL sum roulette their shadow ray), the Cornell box and
 /// the glossy box trace far fewer shadow rays and their image means agree with the
-/// every-ray render within 4 combined standard errors (pseudo-random sampler, independent
-/// seeds, the spread of the passes).
+/// every-ray render within 4 combined standard errors.
 #[test]
 fn shadow_ray_culling_traces_fewer_rays_and_keeps_the_mean() {
-    use radiant::render::{render, Silent};
     for name in ["cornell-box", "cornell-glossy"] {
-        let scene = if name == "cornell-box" {
-            Scene::embedded(name).unwrap()
-        } else {
-            Scene::load(
-                &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                    .join("scenes")
-                    .join(name),
-            )
-            .unwrap()
-        };
-        let run = |cull: f32, seed: u64| {
-            let mut s = settings(IntegratorKind::Ir, SamplerKind::Random, 64, seed, 32);
-            s.ir.shadow_cull = Some(cull);
-            let out = render(&scene, &s, &mut Silent).unwrap();
-            let image = out.film.mean();
-            assert_eq!(
-                out.stats.rays.invalid_samples + image.invalid_values() as u64,
-                0
-            );
-            let se = out.film.variance_of_image_mean().map(f64::sqrt);
-            (image.mean(), se, out.stats.rays.shadow)
-        };
-        let (all, all_se, all_rays) = run(0.0, 21);
-        let (culled, culled_se, culled_rays) = run(0.3, 22);
-        eprintln!(
-            "{name}: every ray {all:?} ± {all_se:?} ({all_rays} shadow rays); culled {culled:?} ± {culled_se:?} ({culled_rays})"
+        let (all, culled) = same_mean_with(
+            &format!("{name}: every ray vs culled"),
+            &scene_named(name),
+            |s, cull| s.ir.shadow_cull = Some(if cull { 0.3 } else { 0.0 }),
         );
         assert!(
-            (culled_rays as f64) < 0.6 * all_rays as f64,
-            "{name}: {culled_rays} shadow rays culled vs {all_rays}"
-        );
-        let sigma = (all_se * all_se + culled_se * culled_se).map(f64::sqrt);
-        assert_within(
-            &format!("{name}: culled vs every ray"),
-            culled,
-            all,
-            sigma,
-            4.0,
+            (culled as f64) < 0.6 * all as f64,
+            "{name}: {culled} shadow rays culled vs {all}"
         );
     }
 }
@@ -297,47 +305,15 @@ fn shadow_ray_culling_traces_fewer_rays_and_keeps_the_mean() {
 /// shadow rays and the noise, never the mean. One emitter VPL per pass (so 7 of the 8 camera
 /// samples see none: only the pixel's whole pass is unbiased) against 64 (8 per sample), on the
 /// Cornell box and on the light next to a wall, where most of the direct light near the light is
-/// bounded away and comes back through residual rays; image means within 4 combined standard
-/// errors (pseudo-random sampler, independent seeds, the spread of the passes).
+/// bounded away and comes back through residual rays.
 #[test]
 fn the_number_of_emitter_vpls_changes_the_noise_not_the_mean() {
-    use radiant::render::{render, Silent};
     for name in ["cornell-box", "stiff/light-near-wall"] {
-        let scene = if name == "cornell-box" {
-            Scene::embedded(name).unwrap()
-        } else {
-            Scene::load(
-                &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                    .join("scenes")
-                    .join(name),
-            )
-            .unwrap()
-        };
-        let run = |direct: u32, seed: u64| {
-            let mut s = settings(IntegratorKind::Ir, SamplerKind::Random, 64, seed, 32);
-            s.ir.direct_vpls = Some(direct);
-            let out = render(&scene, &s, &mut Silent).unwrap();
-            let image = out.film.mean();
-            assert_eq!(
-                out.stats.rays.invalid_samples + image.invalid_values() as u64,
-                0
-            );
-            let se = out.film.variance_of_image_mean().map(f64::sqrt);
-            (image.mean(), se, out.stats.rays.shadow)
-        };
-        let (few, few_se, few_rays) = run(1, 31);
-        let (many, many_se, many_rays) = run(64, 32);
-        eprintln!(
-            "{name}: 1 emitter VPL {few:?} ± {few_se:?} ({few_rays} shadow rays); 64 {many:?} ± {many_se:?} ({many_rays})"
-        );
-        assert!(few_rays < many_rays, "{name}: {few_rays} vs {many_rays}");
-        let sigma = (few_se * few_se + many_se * many_se).map(f64::sqrt);
-        assert_within(
+        let (few, many) = same_mean_with(
             &format!("{name}: 1 vs 64 emitter VPLs"),
-            few,
-            many,
-            sigma,
-            4.0,
+            &scene_named(name),
+            |s, many| s.ir.direct_vpls = Some(if many { 64 } else { 1 }),
         );
+        assert!(few < many, "{name}: {few} vs {many} shadow rays");
     }
 }
