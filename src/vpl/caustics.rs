@@ -195,14 +195,7 @@ pub fn trace_caustics(
                         entries.push(splat);
                     }
                 };
-                walk_light_path(
-                    scene,
-                    split,
-                    &mut stream,
-                    &mut rays,
-                    &mut |_| {},
-                    &mut vertex,
-                );
+                walk_light_path(scene, split, &mut stream, &mut rays, &mut vertex);
                 rays.shadow += shadow;
             }
             (entries, rays)

@@ -1,6 +1,6 @@
 //! Tracing the light paths of one pass into VPLs.
 
-use super::walk::{sample_emitter_vertex, walk_light_path, EmitterVertex, LightVertex};
+use super::walk::{sample_emitter_vertex, walk_light_path, LightVertex};
 use super::{Vpl, VplKind, VplPass};
 use crate::integrator::RayCounts;
 use crate::light::Light;
@@ -88,14 +88,7 @@ pub fn generate_vpls(
                 tagged.push((subset, vpl));
             }
         };
-        walk_light_path(
-            scene,
-            split,
-            &mut stream,
-            &mut rays,
-            &mut |_: &EmitterVertex| {},
-            &mut vertex,
-        );
+        walk_light_path(scene, split, &mut stream, &mut rays, &mut vertex);
     }
     // Stable: within a subset, the emitter VPLs in sequence order, then the paths' VPLs in path
     // order, so sums are deterministic.

@@ -72,25 +72,23 @@ pub fn sample_emitter_vertex(scene: &Scene, stream: &mut SampleStream) -> Option
 }
 
 /// Walks the light path of `stream` (dimensions of ARCHITECTURE.md's light-path table):
-/// `emitter` sees its first vertex, `vertex` every surface vertex it reaches.
-#[allow(clippy::too_many_arguments)]
+/// `vertex` sees every surface vertex it reaches. Its emitter vertex only starts it (the direct
+/// light's emitter VPLs are a sequence of their own, [`super::generate_vpls`]).
 pub fn walk_light_path(
     scene: &Scene,
     split: &LobeSplit,
     stream: &mut SampleStream,
     rays: &mut RayCounts,
-    emitter: &mut dyn FnMut(&EmitterVertex),
     vertex: &mut dyn FnMut(&LightVertex),
 ) {
-    let Some(e) = sample_emitter_vertex(scene, stream) else {
-        return;
-    };
-    emitter(&e);
-    let EmitterVertex {
+    let Some(EmitterVertex {
         light: li,
         pmf,
         emission,
-    } = e;
+    }) = sample_emitter_vertex(scene, stream)
+    else {
+        return;
+    };
     let light = &scene.lights().lights()[li];
     // α₁ = L_e |cos| / (p_light p_A p_ω).
     let mut beta = emission.weight / pmf;
