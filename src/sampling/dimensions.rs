@@ -34,17 +34,23 @@
 ///
 /// | dimensions                           | light path p                                   |
 /// |--------------------------------------|------------------------------------------------|
-/// | `LIGHT_PATH_CHOICE` = 0              | which emitter (by power)                       |
-/// | `LIGHT_PATH_POSITION` = 1, 2         | point on the emitter                           |
-/// | `LIGHT_PATH_DIRECTION` = 3, 4        | emission direction                             |
+/// | `LIGHT_PATH_DIRECTION` = 0, 1        | emission direction                             |
+/// | `LIGHT_PATH_CHOICE` = 2              | which emitter (by power)                       |
+/// | `LIGHT_PATH_POSITION` = 3, 4         | point on the emitter                           |
 /// | `light_bounce(k) + LIGHT_LOBE`       | lobe choice at light-path surface vertex k     |
 /// | `light_bounce(k) + LIGHT_DIRECTION`  | scattered direction (2)                        |
 /// | `light_bounce(k) + LIGHT_ROULETTE`   | Russian roulette after vertex k                |
-pub const LIGHT_PATH_CHOICE: u32 = 0;
+///
+/// The emission direction comes first, on the best-stratified pair (Sobol' 0, 1 is a
+/// (0, 2)-sequence): it decides where the first-bounce VPLs land, and the indirect light they
+/// carry is most of instant radiosity's noise. Measured (`scripts/ir-efficiency`, Cornell box
+/// 256², docs/performance.md "Third round"): against direction on 3, 4 and the emitter choice on
+/// 0, the seed variance fell by 16 % at 8 passes and 19 % at 32, for the same rays.
+pub const LIGHT_PATH_DIRECTION: u32 = 0;
+/// Which emitter (by power).
+pub const LIGHT_PATH_CHOICE: u32 = 2;
 /// First of the two dimensions of the point on the emitter.
-pub const LIGHT_PATH_POSITION: u32 = 1;
-/// First of the two dimensions of the emission direction.
-pub const LIGHT_PATH_DIRECTION: u32 = 3;
+pub const LIGHT_PATH_POSITION: u32 = 3;
 /// First dimension of the light-path bounce blocks.
 pub const LIGHT_BOUNCE_BASE: u32 = 5;
 /// Dimensions per light-path bounce.
