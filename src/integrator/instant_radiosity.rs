@@ -27,7 +27,8 @@
 //!   (`scripts/ir-efficiency`, docs/performance.md "Third round"): at 32 paths per pass the
 //!   shadow rays fall from 33.1 M to 24.1 M per 8 passes while the non-emitter RMSE at equal
 //!   passes moves from 0.00478 to 0.00483; at 48 paths, 4, 8 and 16 emitter VPLs per pass give
-//!   0.00411, 0.00392 and 0.00388: the direct light is a small part of the noise.
+//!   0.00411, 0.00392 and 0.00388: the direct light is a small part of the noise. (Both before
+//!   the light paths' emission direction moved to dimensions 0, 1.)
 //! - **Six light paths per camera sample** (N = 48, S = 8): once the emitter VPLs are a set of
 //!   their own, a path costs only its surface VPLs' shadow rays. On the Cornell box at 256²,
 //!   where the VPL set's noise is most of the image's, 48 paths reached 0.76× the MSE × seconds

@@ -22,7 +22,8 @@ use glam::Vec3;
 /// Why two sequences: on the Cornell box at 256² an emitter VPL on every light path cost 27 % of
 /// the shadow rays (33.1 M against 24.1 M per 8 passes with one per camera sample) for a part of
 /// the noise that 4 to 16 emitter VPLs per pass change by 6 % (docs/performance.md, "Third
-/// round"), so the number of points on the lights is set apart from the number of paths. Either
+/// round", before the light-path layout change there), so the number of points on the lights is
+/// set apart from the number of paths. Either
 /// set alone is an unbiased estimate of its part of the light, so the sum is too.
 pub fn generate_vpls(
     scene: &Scene,
