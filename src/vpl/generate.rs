@@ -23,8 +23,8 @@ use glam::Vec3;
 /// the shadow rays (33.1 M against 24.1 M per 8 passes with one per camera sample) for a part of
 /// the noise that 4 to 16 emitter VPLs per pass change by 6 % (docs/performance.md, "Third
 /// round", before the light-path layout change there), so the number of points on the lights is
-/// set apart from the number of paths. Either
-/// set alone is an unbiased estimate of its part of the light, so the sum is too.
+/// set apart from the number of paths. Either set alone is an unbiased estimate of its part of
+/// the light, so the sum is too.
 pub fn generate_vpls(
     scene: &Scene,
     split: &LobeSplit,
