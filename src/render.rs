@@ -351,17 +351,21 @@ pub fn render(
         .build()
         .map_err(|e| Error::Settings(format!("cannot start {threads} threads: {e}")))?;
 
+    let integrator = Integrator::new(
+        settings.integrator,
+        settings.max_depth,
+        &ir_settings(settings),
+        scene,
+        (width, height),
+    )?;
     let mut film = match &settings.resume {
         None => {
+            let (vpl_paths, direct_vpls) = integrator.vpl_set_size();
             crate::limits::check_render_memory(
                 scene,
                 settings.integrator,
-                ir_settings(settings)
-                    .vpl_paths
-                    .unwrap_or(crate::integrator::instant_radiosity::DEFAULT_VPL_PATHS),
-                ir_settings(settings)
-                    .direct_vpls
-                    .unwrap_or(samples_per_pass(settings)),
+                vpl_paths,
+                direct_vpls,
                 width,
                 height,
                 MAX_BATCH_PASSES,
@@ -393,13 +397,6 @@ pub fn render(
         }
     };
     let resumed_at = film.next_pass();
-    let integrator = Integrator::new(
-        settings.integrator,
-        settings.max_depth,
-        &ir_settings(settings),
-        scene,
-        (width, height),
-    )?;
     let per_pass = integrator.samples_per_pass() as u64;
     // Stratifying kinds (jittered) need the sample count; 0 = unknown (time-limited renders).
     // A part's sequences are those of the whole render: its total, not its range's end.

@@ -394,6 +394,11 @@ impl InstantRadiosity {
         self.subsets
     }
 
+    /// Light paths (N) and emitter VPLs (N_e) per pass.
+    pub fn vpl_set_size(&self) -> (u32, u32) {
+        (self.paths, self.direct)
+    }
+
     /// The bound b in use (∞ when unbounded).
     pub fn bound(&self) -> f32 {
         self.bound

@@ -200,6 +200,14 @@ impl Integrator {
         }
     }
 
+    /// Light paths and emitter VPLs of a pass's VPL set (0, 0 for the path tracer).
+    pub fn vpl_set_size(&self) -> (u32, u32) {
+        match self {
+            Integrator::Path(_) => (0, 0),
+            Integrator::Ir(_, ir) => ir.vpl_set_size(),
+        }
+    }
+
     /// Caustic light paths traced per pass (0 for the path tracer and scenes without chain lobes).
     pub fn caustic_paths_per_pass(&self) -> u32 {
         match self {
