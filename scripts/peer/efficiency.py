@@ -11,7 +11,10 @@ the reference's own variance subtracted), and MSE × seconds, the inverse of the
 relative to the first setting: below 1 is better at equal time; and the variance of one render
 from the two seeds, Σ (A − B)² / 2 over the values of the pixels that do not see an emitter,
 which needs no reference and so also
-measures a biased setting's noise (`--integrator ir-clamped`).
+measures a biased setting's noise (`--integrator ir-clamped`); and where the error sits: the
+share of the non-emitter squared error (seed 1, per pixel, summed over the channels) held by the
+1 % and the 5 % of those pixels with the largest error. A share far above 1 % and 5 % says the
+error is rare large values (residual rays' hits, in instant radiosity), not even noise.
 
 Why MSE × seconds and fixed pass counts rather than equal-time renders: an unbiased estimator's
 MSE falls as 1/time, so the product compares settings at any budget; the images and their
@@ -75,6 +78,7 @@ def main(argv=None):
     times = {name: [] for name, _, _ in settings}
     mse = {}
     variance = {}
+    concentration = {}
     for r in range(args.rounds):
         for name, binary, words in settings:
             seeds = (1, 2) if r == 0 else (1,)
@@ -93,9 +97,10 @@ def main(argv=None):
             if r == 0:
                 mse[name] = float(np.mean([peer.rmse(i, ref, keep)[0] ** 2 for i in images]))
                 variance[name] = float(((images[0] - images[1]) ** 2 / 2)[keep].sum())
+                concentration[name] = top_shares(images[0], ref, keep, (0.01, 0.05))
     print("| setting | flags | seconds, median (range) | non-emitter RMSE | MSE × s | relative "
-          "| seed variance |")
-    print("|---|---|---|---|---|---|---|")
+          "| seed variance | top 1 % / 5 % of the error |")
+    print("|---|---|---|---|---|---|---|---|")
     first = None
     for name, binary, words in settings:
         t = statistics.median(times[name])
@@ -104,9 +109,19 @@ def main(argv=None):
         flags = shlex.join(words) + ("" if binary == args.radiant else f" ({binary})")
         print(f"| {name} | `{flags}` | {t:.2f} ({min(times[name]):.2f}–{max(times[name]):.2f}) "
               f"| {np.sqrt(mse[name]):.5f} | {product:.3e} | {product / first:.2f} "
-              f"| {variance[name]:.3f} |")
+              f"| {variance[name]:.3f} "
+              f"| {concentration[name][0]:.2f} / {concentration[name][1]:.2f} |")
     print()
     print(f"load after: {peer.uptime()}")
+
+
+def top_shares(image, ref, keep, fractions):
+    """The shares of Σ (image − reference)² over the `keep` pixels (channels summed per pixel)
+    held by the given fractions of those pixels with the largest error."""
+    e = np.sort(((image - ref.mean()) ** 2).sum(axis=-1)[keep])[::-1]
+    total = e.sum()
+    return tuple(float(e[:max(1, int(f * e.size))].sum() / total) if total > 0 else 0.0
+                 for f in fractions)
 
 
 if __name__ == "__main__":

@@ -70,7 +70,7 @@ impl Ray {
     /// Shadow segment from surface point `p` (normal `ng`) to `target`, which lies on a surface
     /// with normal `ng_target` (or is a point light: pass `None`). Both ends are offset toward each
     /// other's side, and the segment stops just short of the offset target.
-    #[inline]
+    #[inline(always)]
     pub fn shadow(p: Vec3, ng: Vec3, target: Vec3, ng_target: Option<Vec3>) -> Self {
         let origin = offset_ray_origin(p, ng, target - p);
         let end = match ng_target {
@@ -111,7 +111,7 @@ pub fn point_self_intersection_distance(p: Vec3) -> f32 {
 
 /// Wächter–Binder origin offset: `p` moved off its surface (geometric normal `ng`) to the side that
 /// `dir` points to.
-#[inline]
+#[inline(always)]
 pub fn offset_ray_origin(p: Vec3, ng: Vec3, dir: Vec3) -> Vec3 {
     // Constants from the chapter: below `ORIGIN` in magnitude ULPs become too small, so a fixed
     // offset of `FLOAT_SCALE` is used; elsewhere the offset is `INT_SCALE` ULPs along n.

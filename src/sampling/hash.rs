@@ -48,7 +48,7 @@ static MIXED_DIMENSIONS: [u64; TABLED_DIMENSIONS] = mixed_dimensions();
 
 /// `hash_combine(key, dimension as u64)`, bitwise, with the word's mix looked up for the low
 /// dimensions (one `mix64` per value instead of two).
-#[inline]
+#[inline(always)]
 pub(crate) fn hash_dimension(key: u64, dimension: u32) -> u64 {
     let word = match MIXED_DIMENSIONS.get(dimension as usize) {
         Some(&w) => w,
@@ -65,7 +65,7 @@ pub(crate) const fn high32(h: u64) -> u32 {
 /// Vegdahl's improved Laine–Karras permutation of 32-bit words (applied to bit-reversed values):
 /// `x ^= x·0x3d20adea; x += s; x *= (s >> 16) | 1; x ^= x·0x05526c56; x ^= x·0x53a22864` (mod 2^32).
 /// Each step is a bijection in which bit b depends only on bits ≤ b.
-#[inline]
+#[inline(always)]
 pub(crate) fn laine_karras_permutation(mut x: u32, seed: u32) -> u32 {
     x ^= x.wrapping_mul(0x3d20_adea);
     x = x.wrapping_add(seed);

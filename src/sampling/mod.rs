@@ -276,10 +276,25 @@ impl SampleStream {
     }
 
     /// Next value in [0, 1).
-    #[inline]
+    ///
+    /// The default sampler's common case, a true Sobol' dimension, is inlined into the caller
+    /// (and so compiled for AVX2/BMI2 inside the integrators' [`crate::simd`] trampolines); the
+    /// other generators and the padded dimensions take one call.
+    #[inline(always)]
     pub fn next_1d(&mut self) -> f32 {
         let d = self.dimension;
         self.dimension = d.wrapping_add(1);
+        if let Generator::Sobol(g) = &self.generator {
+            if d < sobol::SOBOL_DIMENSIONS {
+                return g.sample_sobol_dimension(d);
+            }
+        }
+        self.sample_other(d)
+    }
+
+    /// Value `d` of every generator (the out-of-line part of [`SampleStream::next_1d`]).
+    #[inline(never)]
+    fn sample_other(&mut self, d: u32) -> f32 {
         match &mut self.generator {
             Generator::Random(g) => g.sample(d),
             Generator::Jittered(g) => g.sample(d),

@@ -200,7 +200,7 @@ const fn reversed_byte_tables() -> ByteTables {
 static REVERSED_BYTE_TABLES: ByteTables = reversed_byte_tables();
 
 /// `rev(sobol(index, dimension))` (dimension in range), by the byte tables.
-#[inline]
+#[inline(always)]
 fn reversed_sobol(index: u32, dimension: usize) -> u32 {
     if dimension == 0 {
         // Dimension 0 is rev(i): its reversal is the index itself.
@@ -240,7 +240,7 @@ pub fn owen_scrambled_sobol(index: u32, dimension: u32, key: u64) -> u32 {
 
 /// `nus(sobol(i', d), h(key, d))` = `rev(LK(rev(sobol(i', d)), h(key, d)))`, with the inner
 /// reversal folded into the tables.
-#[inline]
+#[inline(always)]
 fn scrambled_dimension(shuffled_index: u32, dimension: usize, key: u64) -> u32 {
     laine_karras_permutation(
         reversed_sobol(shuffled_index, dimension),
@@ -268,6 +268,17 @@ impl SobolStream {
             ),
             key,
         }
+    }
+
+    /// Value of true Sobol' dimension `dimension` (< [`SOBOL_DIMENSIONS`]): [`Self::sample`]'s
+    /// common case, small enough to inline everywhere.
+    #[inline(always)]
+    pub(crate) fn sample_sobol_dimension(&self, dimension: u32) -> f32 {
+        u32_to_unit_f32(scrambled_dimension(
+            self.shuffled_index,
+            dimension as usize,
+            self.key,
+        ))
     }
 
     #[inline]
