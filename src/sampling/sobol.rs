@@ -281,14 +281,14 @@ impl SobolStream {
         ))
     }
 
+    /// Value of dimension `dimension`: a true Sobol' dimension, or a padded one.
     #[inline]
     pub(crate) fn sample(&self, dimension: u32) -> f32 {
-        let bits = if dimension < SOBOL_DIMENSIONS {
-            scrambled_dimension(self.shuffled_index, dimension as usize, self.key)
+        if dimension < SOBOL_DIMENSIONS {
+            self.sample_sobol_dimension(dimension)
         } else {
-            owen_scrambled_sobol(self.index, dimension, self.key)
-        };
-        u32_to_unit_f32(bits)
+            u32_to_unit_f32(owen_scrambled_sobol(self.index, dimension, self.key))
+        }
     }
 }
 
