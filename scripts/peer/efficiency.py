@@ -15,6 +15,10 @@ measures a biased setting's noise (`--integrator ir-clamped`); and where the err
 share of the non-emitter squared error (seed 1, per pixel, summed over the channels) held by the
 1 % and the 5 % of those pixels with the largest error. A share far above 1 % and 5 % says the
 error is rare large values (residual rays' hits, in instant radiosity), not even noise.
+`--error-maps DIR` shows where: DIR/NAME.png per setting, the error of its seed-1 image (the
+root of the squared error summed over the channels; white at the 99.5th percentile of all the
+settings' non-emitter pixels, so the maps compare; emitter pixels black), and
+DIR/reference.png.
 
 Why MSE × seconds and fixed pass counts rather than equal-time renders: an unbiased estimator's
 MSE falls as 1/time, so the product compares settings at any budget; the images and their
@@ -45,6 +49,8 @@ def main(argv=None):
     p.add_argument("--rounds", type=int, default=3)
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--radiant", type=Path, default=peer.ROOT / "target" / "release" / "radiant")
+    p.add_argument("--error-maps", type=Path, metavar="DIR",
+                   help="write each setting's error map (and the reference) as PNGs into DIR")
     args = p.parse_args(argv)
     settings = []
     for s in args.settings:
@@ -79,6 +85,7 @@ def main(argv=None):
     mse = {}
     variance = {}
     concentration = {}
+    errors = {}
     for r in range(args.rounds):
         for name, binary, words in settings:
             seeds = (1, 2) if r == 0 else (1,)
@@ -98,6 +105,7 @@ def main(argv=None):
                 mse[name] = float(np.mean([peer.rmse(i, ref, keep)[0] ** 2 for i in images]))
                 variance[name] = float(((images[0] - images[1]) ** 2 / 2)[keep].sum())
                 concentration[name] = top_shares(images[0], ref, keep, (0.01, 0.05))
+                errors[name] = np.sqrt(((images[0] - ref.mean()) ** 2).sum(axis=-1))
     print("| setting | flags | seconds, median (range) | non-emitter RMSE | MSE × s | relative "
           "| seed variance | top 1 % / 5 % of the error |")
     print("|---|---|---|---|---|---|---|---|")
@@ -113,6 +121,8 @@ def main(argv=None):
               f"| {concentration[name][0]:.2f} / {concentration[name][1]:.2f} |")
     print()
     print(f"load after: {peer.uptime()}")
+    if args.error_maps:
+        write_error_maps(mi, args.error_maps, errors, ref, keep)
 
 
 def top_shares(image, ref, keep, fractions):
@@ -122,6 +132,21 @@ def top_shares(image, ref, keep, fractions):
     total = e.sum()
     return tuple(float(e[:max(1, int(f * e.size))].sum() / total) if total > 0 else 0.0
                  for f in fractions)
+
+
+def write_error_maps(mi, folder: Path, errors: dict, ref, keep):
+    """NAME.png per setting (see the module docstring) and reference.png into `folder`."""
+    folder.mkdir(parents=True, exist_ok=True)
+    white = float(np.quantile(np.concatenate([e[keep] for e in errors.values()]), 0.995))
+    def png(path, grey_or_rgb):
+        a = np.clip(grey_or_rgb, 0.0, 1.0)
+        if a.ndim == 2:
+            a = np.repeat(a[..., None], 3, axis=-1)
+        mi.Bitmap((a * 255.0 + 0.5).astype(np.uint8)).write(str(path))
+    for name, e in errors.items():
+        png(folder / f"{name}.png", np.where(keep, e, 0.0) / max(white, 1e-30))
+    png(folder / "reference.png", np.clip(ref.mean(), 0.0, 1.0) ** (1.0 / 2.2))
+    print(f"error maps: {folder} (white = error {white:.4g})")
 
 
 if __name__ == "__main__":
