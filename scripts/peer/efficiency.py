@@ -13,8 +13,10 @@ from the two seeds, Σ (A − B)² / 2 over the values of the pixels that do not
 which needs no reference and so also
 measures a biased setting's noise (`--integrator ir-clamped`); and where the error sits: the
 share of the non-emitter squared error (seed 1, per pixel, summed over the channels) held by the
-1 % and the 5 % of those pixels with the largest error. A share far above 1 % and 5 % says the
-error is rare large values (residual rays' hits, in instant radiosity), not even noise.
+1 % and the 5 % of those pixels with the largest error. Spread noise does not give 1 % and 5 %
+(pixels differ in brightness): compare with the path tracer on the same scene (Cornell box 256²,
+64 spp: 0.14 / 0.38, docs/performance.md "Fourth round"); far above that, the error is rare large
+values (residual rays' hits, in instant radiosity).
 `--error-maps DIR` shows where: DIR/NAME.png per setting, the error of its seed-1 image (the
 root of the squared error summed over the channels; white at the 99.5th percentile of all the
 settings' non-emitter pixels, so the maps compare; emitter pixels black), and
