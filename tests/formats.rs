@@ -122,6 +122,13 @@ fn textured_obj_reads_its_textures_at_the_hit_uv_and_cuts_the_fence() {
     let mut occluded = [false; 2];
     scene.occluded_batch(&[segment(hole), segment(at_uv(0.5, 0.5))], &mut occluded);
     assert_eq!(occluded, [false, true]);
+    // And so do the gather's segment packets (the cutout test runs outside Embree).
+    let mut packets = radiant::embree::SegmentPackets::default();
+    for from in [hole, at_uv(0.5, 0.5)] {
+        packets.push(from, from + Vec3::new(0.0, 0.0, 1.5));
+    }
+    scene.occlude_segments(&mut packets);
+    assert_eq!([packets.occluded(0), packets.occluded(1)], [false, true]);
 }
 
 #[test]

@@ -717,6 +717,134 @@ fn unpack_hits(p: &sys::rd_rayhit8, hits: &mut [Option<Hit>]) {
     }
 }
 
+/// Shadow segments written straight into Embree's 8-wide packets, in the order they are pushed,
+/// for one [`Accel::occlude_segments`] call: the gather's rays go from its contribution table
+/// into the packets with no `Ray` array and no transposition in between (the candidate list,
+/// its rays and their packing were a fifth of an instant-radiosity render's own time in the
+/// profile, docs/performance.md "Fifth round"). The packets are kept between uses.
+#[derive(Default)]
+pub struct SegmentPackets {
+    packets: Vec<sys::rd_ray8>,
+    len: usize,
+}
+
+impl std::fmt::Debug for SegmentPackets {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SegmentPackets")
+            .field("len", &self.len)
+            .finish_non_exhaustive()
+    }
+}
+
+impl SegmentPackets {
+    /// No segments (the packets stay allocated).
+    pub fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    /// Segments pushed since the last [`SegmentPackets::clear`].
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether no segment has been pushed.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Appends [`Ray::segment`]`(origin, end)`; an untraceable one (asserted in debug builds) is
+    /// an inactive lane, answered as not occluded, as [`Accel::occluded_batch`] answers it.
+    #[inline(always)]
+    pub fn push(&mut self, origin: Vec3, end: Vec3) {
+        let (p, l) = (self.len / 8, self.len % 8);
+        if l == 0 {
+            // A packet is initialised whole when its first lane is written, so its unused
+            // lanes are inactive and every field is set, whatever the buffer held before.
+            if p == self.packets.len() {
+                self.packets.push(INACTIVE_PACKET);
+            } else {
+                self.packets[p] = INACTIVE_PACKET;
+            }
+        }
+        self.len += 1;
+        let ray = Ray::segment(origin, end);
+        if !checked_traceable(&ray) {
+            return;
+        }
+        let packet = &mut self.packets[p];
+        packet.org_x[l] = ray.origin.x;
+        packet.org_y[l] = ray.origin.y;
+        packet.org_z[l] = ray.origin.z;
+        packet.tnear[l] = ray.t_min;
+        packet.dir_x[l] = ray.dir.x;
+        packet.dir_y[l] = ray.dir.y;
+        packet.dir_z[l] = ray.dir.z;
+        packet.tfar[l] = ray.t_max;
+    }
+
+    /// After [`Accel::occlude_segments`]: whether segment `i` is blocked.
+    #[inline(always)]
+    pub fn occluded(&self, i: usize) -> bool {
+        // Embree sets tfar = −∞ on occluded active lanes; inactive lanes keep tfar = 0.
+        self.packets[i / 8].tfar[i % 8] < 0.0
+    }
+
+    /// Segment `i` as a ray, `None` for an inactive lane; before the query only (an occluded
+    /// lane's tfar is −∞ after it).
+    pub fn ray(&self, i: usize) -> Option<Ray> {
+        let (p, l) = (&self.packets[i / 8], i % 8);
+        (p.tnear[l] <= p.tfar[l]).then(|| Ray {
+            origin: Vec3::new(p.org_x[l], p.org_y[l], p.org_z[l]),
+            dir: Vec3::new(p.dir_x[l], p.dir_y[l], p.dir_z[l]),
+            t_min: p.tnear[l],
+            t_max: p.tfar[l],
+        })
+    }
+
+    /// Marks segment `i` blocked (for occlusion decided outside Embree: cutouts).
+    pub fn set_occluded(&mut self, i: usize) {
+        self.packets[i / 8].tfar[i % 8] = f32::NEG_INFINITY;
+    }
+}
+
+impl Accel {
+    /// Answers every segment of `segments` (read back by [`SegmentPackets::occluded`]), one
+    /// `rtcOccluded8` per packet, all packets in one call into the shim.
+    pub fn occlude_segments(&self, segments: &mut SegmentPackets) {
+        let count = segments.len.div_ceil(8);
+        if count == 0 {
+            return;
+        }
+        // SAFETY: the scene is committed and live; `segments.packets` holds at least `count`
+        // 32-byte-aligned `RTCRay8`s (a Vec of the aligned type), each written whole when its
+        // first lane was pushed; Embree reads them and writes only their tfar.
+        unsafe {
+            sys::rd_occluded8(
+                self.scene.0.as_ptr(),
+                segments.packets.as_mut_ptr(),
+                count,
+                false,
+            )
+        };
+    }
+}
+
+/// A packet of 8 inactive lanes with every field set ([`INACTIVE_LANE`], time 0, all-ones mask).
+const INACTIVE_PACKET: sys::rd_ray8 = sys::rd_ray8 {
+    org_x: [0.0; 8],
+    org_y: [0.0; 8],
+    org_z: [0.0; 8],
+    tnear: [1.0; 8],
+    dir_x: [0.0; 8],
+    dir_y: [0.0; 8],
+    dir_z: [1.0; 8],
+    time: [0.0; 8],
+    tfar: [0.0; 8],
+    mask: [u32::MAX; 8],
+    id: [0; 8],
+    flags: [0; 8],
+};
+
 /// Rays per call into the shim's packet functions: enough to amortise the call and the MXCSR
 /// switch, few enough for the packets to stay on the stack (32 × 672 B for closest hits).
 const PACKETS_PER_CALL: usize = 32;

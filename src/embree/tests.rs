@@ -413,3 +413,43 @@ fn untraceable_lanes_do_not_disturb_their_packet() {
         }
     }
 }
+
+#[test]
+fn segment_packets_answer_as_single_segments() {
+    let accel = small_mesh();
+    let mut rng = SplitMix(23);
+    let mut segments = SegmentPackets::default();
+    // Two uses of the same buffers, the second shorter and not a multiple of 8, so stale
+    // packets and a partial last packet are both exercised; one untraceable segment per use
+    // (zero length) must be an inactive lane, answered as not occluded.
+    for n in [1003usize, 37] {
+        let ends: Vec<(Vec3, Vec3)> = (0..n)
+            .map(|i| {
+                let o = rng.in_box(-3.0, 3.0);
+                (o, if i == 5 { o } else { rng.in_box(-3.0, 3.0) })
+            })
+            .collect();
+        segments.clear();
+        for &(o, e) in &ends {
+            segments.push(o, e);
+        }
+        assert_eq!(segments.len(), n);
+        for (i, &(o, e)) in ends.iter().enumerate() {
+            let ray = segments.ray(i);
+            assert_eq!(ray.is_none(), i == 5, "segment {i} of {n}");
+            assert!(
+                ray.is_none_or(|r| r == Ray::segment(o, e)),
+                "segment {i} of {n}"
+            );
+        }
+        accel.occlude_segments(&mut segments);
+        let mut blocked = 0;
+        for (i, &(o, e)) in ends.iter().enumerate() {
+            let single = accel.occluded(&Ray::segment(o, e));
+            assert_eq!(segments.occluded(i), single, "segment {i} of {n}");
+            blocked += single as usize;
+        }
+        // Both answers occur, so the comparison checks something.
+        assert!(blocked > 0 && blocked < n, "{blocked} of {n} blocked");
+    }
+}

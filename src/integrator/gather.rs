@@ -148,3 +148,89 @@ pub(super) fn uniform_contributions(
     }
     (mask, value)
 }
+
+/// The unoccluded VPL contributions of one gather: a row per VPL of the subset, in subset
+/// order, and in each row a lane per receiver, structure of arrays. A receiver sums its row
+/// entries in row order, whatever packets their shadow rays share.
+#[derive(Debug, Default)]
+pub(super) struct ContributionTable {
+    /// c = L_j f min{G, b} by row, channel and lane (divided by p where culling kept it).
+    pub value: Vec<[[f32; 8]; 3]>,
+    /// By row and lane: c exists and waits for its shadow ray.
+    pub live: Vec<[bool; 8]>,
+}
+
+impl ContributionTable {
+    /// No rows (the buffers stay allocated).
+    pub fn clear(&mut self) {
+        self.value.clear();
+        self.live.clear();
+    }
+
+    /// Appends the row of one VPL.
+    #[inline(always)]
+    pub fn push(&mut self, live: [bool; 8], value: [[f32; 8]; 3]) {
+        self.live.push(live);
+        self.value.push(value);
+    }
+
+    /// Row `j`'s contribution to lane `l`.
+    #[inline(always)]
+    pub fn get(&self, j: usize, l: usize) -> Vec3 {
+        let v = &self.value[j];
+        Vec3::new(v[0][l], v[1][l], v[2][l])
+    }
+
+    /// Shadow-ray culling, unbiased: a lane whose live contributions have luminance sum C keeps
+    /// a contribution c of luminance Y(c) < t·C with probability p = Y(c) / (t·C), weighted
+    /// then by 1/p, so E[c'] = c and every kept weak term has luminance t·C: it is sampled in
+    /// proportion to what it contributes, and the expected number of weak terms traced is at
+    /// most 1/t. Relative to C, the image does not change with the scene's units or the lights'
+    /// power. The k-th weak term of a lane decides by u_k = frac(u + k·φ⁻¹), u the lane's
+    /// sampler value: each u_k is uniform, and together they are stratified. Non-finite values
+    /// and those whose luminance underflows to 0 are always traced. Rows go in order, lanes side
+    /// by side.
+    #[inline(always)]
+    pub fn cull(&mut self, t: f32, u: &[f32; 8]) {
+        const GOLDEN: f32 = 0.618_034;
+        // Branch-free over the lanes, so the AVX2 build runs each row 8 wide. Y(c) is spelled
+        // out as `material::luminance` computes it, term by term, so the values are its bits.
+        let y = |value: &[[f32; 8]; 3]| -> [f32; 8] {
+            std::array::from_fn(|l| {
+                value[0][l] * 0.2126 + value[1][l] * 0.7152 + value[2][l] * 0.0722
+            })
+        };
+        let mut threshold = [0.0f32; 8];
+        for (live, value) in self.live.iter().zip(&self.value) {
+            let y = y(value);
+            for l in 0..8 {
+                // A select, not a product: a lane without a contribution may hold a NaN.
+                threshold[l] += if live[l] { y[l] } else { 0.0 };
+            }
+        }
+        for th in &mut threshold {
+            *th = if th.is_finite() { *th * t } else { 0.0 };
+        }
+        let mut k = [0.0f32; 8];
+        for (live, value) in self.live.iter_mut().zip(&mut self.value) {
+            let y = y(value);
+            let weak: [bool; 8] =
+                std::array::from_fn(|l| live[l] & (y[l] > 0.0) & (y[l] < threshold[l]));
+            let p: [f32; 8] = std::array::from_fn(|l| y[l] / threshold[l]);
+            let kept: [bool; 8] = std::array::from_fn(|l| (u[l] + k[l] * GOLDEN).fract() < p[l]);
+            for l in 0..8 {
+                k[l] += if weak[l] { 1.0 } else { 0.0 };
+                live[l] &= !weak[l] | kept[l];
+            }
+            for channel in value.iter_mut() {
+                for l in 0..8 {
+                    channel[l] = if weak[l] & kept[l] {
+                        channel[l] / p[l]
+                    } else {
+                        channel[l]
+                    };
+                }
+            }
+        }
+    }
+}

@@ -56,13 +56,14 @@
 //!
 //! A render bounded by time alone takes passes of S = 2, N = 12 (`crate::render::ir_settings`).
 
-use super::gather::{uniform_contributions, ReceiverLanes, UniformVpl};
+use super::gather::{uniform_contributions, ContributionTable, ReceiverLanes, UniformVpl};
 use super::{contributes, IrSettings, RayCounts};
 use crate::camera::Camera;
+use crate::embree::SegmentPackets;
 use crate::error::{Error, Result};
 use crate::geometry::{offset_ray_origin, Frame, Ray};
 use crate::material::lobes::DEFAULT_NEAR_SPECULAR_EXPONENT;
-use crate::material::{luminance, LobeSplit, TransportMode};
+use crate::material::{LobeSplit, TransportMode};
 use crate::sampling::{dimensions as dim, SampleStream, Sampler};
 use crate::scene::{Scene, SurfaceHit};
 use crate::simd;
@@ -238,24 +239,34 @@ struct Vertex {
     gathers: bool,
 }
 
-/// A gather's buffers, kept for the octet's whole path: its candidates, their shadow rays and
-/// Embree's answers.
-type GatherScratch = (Vec<Candidate>, Vec<Ray>, Vec<bool>);
+/// The lanes set in `live`, as bits: the eight 0/1 bytes gathered into the top byte by one
+/// multiplication (byte i meets bit 7 − i of the constant's byte 7 − i at bit 56 + i, and no two
+/// partial products share a bit, so nothing carries).
+#[inline(always)]
+fn lane_mask(live: &[bool; LANES]) -> u8 {
+    const GATHER: u64 = 0x0102_0408_1020_4080;
+    (u64::from_le_bytes(live.map(u8::from)).wrapping_mul(GATHER) >> 56) as u8
+}
+
+/// The indices of the bits set in `mask`, in increasing order.
+#[inline(always)]
+fn set_bits(mut mask: u8) -> impl Iterator<Item = usize> {
+    std::iter::from_fn(move || {
+        (mask != 0).then(|| {
+            let l = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            l
+        })
+    })
+}
+
+/// A gather's buffers, kept for the octet's whole path: its contribution table and the
+/// packets of its shadow rays.
+type GatherScratch = (ContributionTable, SegmentPackets);
 
 thread_local! {
     /// Each render thread's gather buffers (they grow to the largest gather and stay).
     static GATHER_SCRATCH: std::cell::RefCell<GatherScratch> = Default::default();
-}
-
-/// One unoccluded VPL contribution of a gather, waiting for its shadow ray.
-#[derive(Clone, Copy, Debug)]
-struct Candidate {
-    /// The receiver's lane.
-    lane: u8,
-    /// L_j f_c min{G, b} (divided by p if culling kept it).
-    value: Vec3,
-    /// The shadow ray's end ([`Vpl::target`]).
-    target: Vec3,
 }
 
 /// What a VPL contribution needs of its receiver, computed once per vertex.
@@ -895,7 +906,7 @@ impl InstantRadiosity {
         subset: usize,
         vertices: &[Option<Vertex>],
         cull_numbers: &[f32; LANES],
-        (candidates, rays, occluded): &mut GatherScratch,
+        (table, segments): &mut GatherScratch,
         counts: &mut RayCounts,
     ) -> [Vec3; LANES] {
         let mut sums = [Vec3::ZERO; LANES];
@@ -925,52 +936,61 @@ impl InstantRadiosity {
         if !any {
             return sums;
         }
-        // ---- every unoccluded contribution, VPL-major ---------------------------------------
-        candidates.clear();
-        for vpl in pass.subset(subset) {
+        // ---- every unoccluded contribution: a row per VPL, a lane per receiver --------------
+        let vpls = pass.subset(subset);
+        // Receivers whose contributions are computed one at a time: all of them for a VPL that
+        // does not radiate uniformly, the non-diffuse ones for a VPL that does.
+        let mut every = 0u8;
+        let mut scalar = 0u8;
+        for (lane, r) in receivers.iter().enumerate() {
+            if r.is_some() {
+                every |= 1 << lane;
+                if !lanes.active[lane] {
+                    scalar |= 1 << lane;
+                }
+            }
+        }
+        table.clear();
+        for vpl in vpls {
             let uniform = UniformVpl::of(vpl)
                 .filter(|u| contributes(u.radiated))
                 .map(|u| uniform_contributions(&u, &lanes, self.bound));
-            for (lane, r) in receivers.iter().enumerate() {
-                let Some(r) = r else { continue };
-                let value = match uniform {
-                    Some((mask, value)) if lanes.active[lane] => {
-                        if !mask[lane] {
-                            continue;
-                        }
-                        Vec3::new(value[0][lane], value[1][lane], value[2][lane])
-                    }
-                    _ => match self.unoccluded_contribution(scene, vpl, r) {
-                        Some(value) => value,
-                        None => continue,
-                    },
-                };
-                candidates.push(Candidate {
-                    lane: lane as u8,
-                    value,
-                    target: vpl.target,
-                });
+            let (one_by_one, (mut live, mut value)) = match uniform {
+                Some(lane_parallel) => (scalar, lane_parallel),
+                None => (every, ([false; LANES], [[0.0; LANES]; 3])),
+            };
+            for lane in set_bits(one_by_one) {
+                let Some(r) = &receivers[lane] else { continue };
+                if let Some(c) = self.unoccluded_contribution(scene, vpl, r) {
+                    live[lane] = true;
+                    value[0][lane] = c.x;
+                    value[1][lane] = c.y;
+                    value[2][lane] = c.z;
+                }
             }
+            table.push(live, value);
         }
         // ---- shadow-ray culling: weak contributions traced with probability p, weighted 1/p --
         if self.shadow_cull > 0.0 {
-            self.cull(candidates, cull_numbers);
+            table.cull(self.shadow_cull, cull_numbers);
         }
-        // ---- visibility -----------------------------------------------------------------------
+        // ---- visibility: the live entries' segments, row by row, straight into packets -------
         let origins = receivers.map(|r| r.map_or(Vec3::ZERO, |r| r.origin));
-        rays.clear();
-        rays.extend(
-            candidates
-                .iter()
-                .map(|c| Ray::segment(origins[c.lane as usize], c.target)),
-        );
-        occluded.clear();
-        occluded.resize(rays.len(), false);
-        counts.shadow += rays.len() as u64;
-        scene.occluded_batch(rays, occluded);
-        for (c, &o) in candidates.iter().zip(occluded.iter()) {
-            if !o {
-                sums[c.lane as usize] += c.value;
+        segments.clear();
+        for (vpl, live) in vpls.iter().zip(&table.live) {
+            for lane in set_bits(lane_mask(live)) {
+                segments.push(origins[lane], vpl.target);
+            }
+        }
+        counts.shadow += segments.len() as u64;
+        scene.occlude_segments(segments);
+        let mut i = 0;
+        for (j, live) in table.live.iter().enumerate() {
+            for lane in set_bits(lane_mask(live)) {
+                if !segments.occluded(i) {
+                    sums[lane] += table.get(j, lane);
+                }
+                i += 1;
             }
         }
         let scale = pass.subsets() as f32;
@@ -978,45 +998,6 @@ impl InstantRadiosity {
             *s *= scale;
         }
         sums
-    }
-
-    /// Shadow-ray culling (unbiased): at a receiver whose unoccluded VPL sum has luminance C, a
-    /// contribution c of luminance Y(c) < t·C keeps its shadow ray with probability
-    /// p = Y(c) / (t·C) and is then weighted 1/p, so E[c'] = c and every kept weak term has
-    /// luminance t·C. Relative to C, the image does not change with the scene's units or the
-    /// lights' power. The k-th weak candidate of a receiver decides by u_k = frac(u + k·φ⁻¹), u
-    /// the vertex's sampler value: each u_k is uniform, and together they are stratified.
-    /// Non-finite values and those whose luminance underflows to 0 are always traced.
-    fn cull(&self, candidates: &mut Vec<Candidate>, u: &[f32; LANES]) {
-        const GOLDEN: f32 = 0.618_034;
-        let mut threshold = [0.0f32; LANES];
-        for c in candidates.iter() {
-            threshold[c.lane as usize] += luminance(c.value);
-        }
-        for t in &mut threshold {
-            *t = if t.is_finite() {
-                *t * self.shadow_cull
-            } else {
-                0.0
-            };
-        }
-        let mut k = [0u32; LANES];
-        candidates.retain_mut(|c| {
-            let lane = c.lane as usize;
-            let y = luminance(c.value);
-            if !(y > 0.0 && y < threshold[lane]) {
-                return true;
-            }
-            let p = y / threshold[lane];
-            let u_k = (u[lane] + k[lane] as f32 * GOLDEN).fract();
-            k[lane] += 1;
-            if u_k < p {
-                c.value /= p;
-                true
-            } else {
-                false
-            }
-        });
     }
 
     /// min{G, b} for a bounded VPL contribution, with the bound asserted in debug builds. G is
@@ -1251,6 +1232,17 @@ mod tests {
     }
 
     #[test]
+    fn lane_masks_gather_the_live_lanes_and_set_bits_lists_them() {
+        for m in 0..=255u8 {
+            let live: [bool; LANES] = std::array::from_fn(|l| m >> l & 1 == 1);
+            assert_eq!(lane_mask(&live), m);
+            let lanes: Vec<usize> = set_bits(m).collect();
+            let expected: Vec<usize> = (0..LANES).filter(|&l| live[l]).collect();
+            assert_eq!(lanes, expected);
+        }
+    }
+
+    #[test]
     fn culling_keeps_each_receivers_expected_sum() {
         // Two receivers: one with a dominant term and many weak ones, one with four equal terms
         // (each 1/4 of C, none below t·C for t < 1/4: nothing is culled there), and the decisions averaged
@@ -1261,40 +1253,41 @@ mod tests {
         };
         let scene = Scene::embedded("cornell-box").unwrap();
         let ir = InstantRadiosity::new(Bounding::Compensated, &settings, &scene, (8, 8)).unwrap();
-        let mut list = Vec::new();
+        let mut table = ContributionTable::default();
         for j in 0..12 {
             let weak = Vec3::new(0.01, 0.02, 0.005) * (1.0 + j as f32);
-            list.push(Candidate {
-                lane: 0,
-                value: if j == 3 { Vec3::splat(5.0) } else { weak },
-                target: Vec3::ZERO,
-            });
+            let c = if j == 3 { Vec3::splat(5.0) } else { weak };
+            let mut live = [false; LANES];
+            let mut value = [[0.0f32; LANES]; 3];
+            live[0] = true;
+            (value[0][0], value[1][0], value[2][0]) = (c.x, c.y, c.z);
             if j % 3 == 0 {
-                list.push(Candidate {
-                    lane: 5,
-                    value: Vec3::splat(0.25),
-                    target: Vec3::ZERO,
-                });
+                live[5] = true;
+                (value[0][5], value[1][5], value[2][5]) = (0.25, 0.25, 0.25);
             }
+            table.push(live, value);
         }
-        let sum = |c: &[Candidate], lane: u8| -> Vec3 {
-            c.iter().filter(|c| c.lane == lane).map(|c| c.value).sum()
+        let sum = |t: &ContributionTable, lane: usize| -> Vec3 {
+            (0..t.live.len())
+                .filter(|&j| t.live[j][lane])
+                .map(|j| t.get(j, lane))
+                .sum()
         };
-        let (expected0, expected5) = (sum(&list, 0).as_dvec3(), sum(&list, 5).as_dvec3());
+        let count = |t: &ContributionTable, lane: usize| t.live.iter().filter(|l| l[lane]).count();
+        let (expected0, expected5) = (sum(&table, 0).as_dvec3(), sum(&table, 5).as_dvec3());
         let n = 20_000;
         let (mut mean0, mut mean5, mut traced) = (glam::DVec3::ZERO, glam::DVec3::ZERO, 0usize);
         for i in 0..n {
-            let mut kept = list.clone();
+            let mut kept = ContributionTable {
+                value: table.value.clone(),
+                live: table.live.clone(),
+            };
             let mut u = [0.0f32; LANES];
             u[0] = (i as f32 + 0.5) / n as f32;
             u[5] = u[0];
-            ir.cull(&mut kept, &u);
-            assert_eq!(
-                kept.iter().filter(|c| c.lane == 5).count(),
-                4,
-                "equal terms are never culled"
-            );
-            traced += kept.len();
+            kept.cull(ir.shadow_cull, &u);
+            assert_eq!(count(&kept, 5), 4, "equal terms are never culled");
+            traced += count(&kept, 0) + count(&kept, 5);
             mean0 += sum(&kept, 0).as_dvec3() / n as f64;
             mean5 += sum(&kept, 5).as_dvec3() / n as f64;
         }

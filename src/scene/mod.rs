@@ -333,6 +333,22 @@ impl Scene {
         }
     }
 
+    /// Occlusion of every segment of `segments` (see [`crate::embree::SegmentPackets`]).
+    pub fn occlude_segments(&self, segments: &mut crate::embree::SegmentPackets) {
+        if self.cutouts {
+            for i in 0..segments.len() {
+                if segments
+                    .ray(i)
+                    .is_some_and(|ray| self.intersect(&ray).is_some())
+                {
+                    segments.set_occluded(i);
+                }
+            }
+        } else {
+            self.accel.occlude_segments(segments)
+        }
+    }
+
     /// The BSDF at a hit: the material's, with its texture maps evaluated at the hit's `uv`.
     /// Every BSDF evaluation of the integrators goes through here, so textures act alike on
     /// camera paths, light paths (VPLs), residual and specular-gather rays.
