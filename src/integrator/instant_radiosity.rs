@@ -52,7 +52,7 @@
 //! | `vpl_paths` | light paths per pass (N)                             | 48               |
 //! | `direct_vpls` | emitter VPLs per pass (N_e), the direct light      | S                |
 //! | `subsets`   | camera samples per pixel per pass = VPL subsets (S)  | 8                |
-//! | `shadow_cull` | culling threshold T relative to the receiver's VPL sum (`cull`) | 0 (off) |
+//! | `shadow_cull` | culling threshold T relative to the octet's VPL sum (`ContributionTable::cull`) | 0 (off) |
 //!
 //! A render bounded by time alone takes passes of S = 2, N = 12 (`crate::render::ir_settings`).
 
@@ -80,7 +80,7 @@ pub const DEFAULT_CAUSTIC_PATHS_PER_PIXEL: f32 = 1.0;
 pub const DEFAULT_VPL_PATHS: u32 = 48;
 /// Default camera samples per pixel per pass (= VPL subsets).
 pub const DEFAULT_SUBSETS: u32 = 8;
-/// Default shadow-ray culling threshold, relative to the receiver's unoccluded VPL sum.
+/// Default shadow-ray culling threshold, relative to the octet's unoccluded VPL sum.
 pub const DEFAULT_SHADOW_CULL: f32 = 0.0;
 
 /// How the weak singularity is treated.
@@ -146,7 +146,7 @@ pub struct InstantRadiosity {
     caustic_density: f32,
     /// The caustic strategies and their weights (M is 0 when no caustic paths are traced).
     caustics: CausticMis,
-    /// Shadow-ray culling threshold t, relative to a receiver's unoccluded VPL sum (0: off).
+    /// Shadow-ray culling threshold t, relative to the octet's unoccluded VPL sum (0: off).
     shadow_cull: f32,
 }
 
@@ -362,7 +362,7 @@ impl InstantRadiosity {
         let shadow_cull = ir.shadow_cull.unwrap_or(DEFAULT_SHADOW_CULL);
         if !(0.0..=1.0).contains(&shadow_cull) {
             return Err(Error::Settings(format!(
-                "--shadow-cull {shadow_cull}: expected a fraction of the receiver's VPL sum from 0 (off) to 1"
+                "--shadow-cull {shadow_cull}: expected a fraction of the VPL sum from 0 (off) to 1"
             )));
         }
         let (bound, automatic) = match (bounding, ir.bound) {
@@ -463,7 +463,7 @@ impl InstantRadiosity {
         };
         let cull = if self.shadow_cull > 0.0 {
             format!(
-                ", shadow rays of VPL terms below {} x the receiver's VPL sum culled by roulette",
+                ", shadow rays of VPLs below {} x the octet's VPL sum culled by roulette",
                 self.shadow_cull
             )
         } else {
@@ -613,17 +613,17 @@ impl InstantRadiosity {
                                 None
                             };
                         }
-                        let mut cull_numbers = [0.0f32; LANES];
+                        // The octet's culling number: the first gathering lane's (the
+                        // decisions are per VPL for all lanes, `ContributionTable::cull`).
+                        let mut cull_number = 0.0f32;
                         if self.shadow_cull > 0.0 {
-                            for ((u, v), stream) in cull_numbers
-                                .iter_mut()
-                                .zip(&vertices[..n])
+                            if let Some((_, stream)) = vertices[..n]
+                                .iter()
                                 .zip(streams.iter_mut())
+                                .find(|(v, _)| v.as_ref().is_some_and(|v| v.gathers))
                             {
-                                if v.as_ref().is_some_and(|v| v.gathers) {
-                                    stream.seek(dim::bounce(depth) + dim::SHADOW_CULL);
-                                    *u = stream.next_1d();
-                                }
+                                stream.seek(dim::bounce(depth) + dim::SHADOW_CULL);
+                                cull_number = stream.next_1d();
                             }
                         }
                         let sums = self.vpl_sums(
@@ -631,7 +631,7 @@ impl InstantRadiosity {
                             pass,
                             subset,
                             &vertices[..n],
-                            &cull_numbers,
+                            cull_number,
                             scratch,
                             counts,
                         );
@@ -905,7 +905,7 @@ impl InstantRadiosity {
         pass: &VplPass,
         subset: usize,
         vertices: &[Option<Vertex>],
-        cull_numbers: &[f32; LANES],
+        cull_number: f32,
         (table, segments): &mut GatherScratch,
         counts: &mut RayCounts,
     ) -> [Vec3; LANES] {
@@ -972,7 +972,7 @@ impl InstantRadiosity {
         }
         // ---- shadow-ray culling: weak contributions traced with probability p, weighted 1/p --
         if self.shadow_cull > 0.0 {
-            table.cull(self.shadow_cull, cull_numbers);
+            table.cull(self.shadow_cull, cull_number);
         }
         // ---- visibility: the live entries' segments, row by row, straight into packets -------
         let origins = receivers.map(|r| r.map_or(Vec3::ZERO, |r| r.origin));
@@ -1244,9 +1244,10 @@ mod tests {
 
     #[test]
     fn culling_keeps_each_receivers_expected_sum() {
-        // Two receivers: one with a dominant term and many weak ones, one with four equal terms
-        // (each 1/4 of C, none below t·C for t < 1/4: nothing is culled there), and the decisions averaged
-        // over u on a fine grid: the expectation over u of what is kept is each lane's sum.
+        // Two receivers of one octet: lane 0 with a dominant term (row 3) and many weak ones,
+        // lane 5 with four equal terms, one of them in row 3, and the decisions averaged over u
+        // on a fine grid: the expectation over u of what is kept is each lane's sum, a row is
+        // kept or dropped in all its lanes at once, and the dominant row is always kept.
         let settings = IrSettings {
             shadow_cull: Some(0.2),
             ..Default::default()
@@ -1278,26 +1279,34 @@ mod tests {
         let n = 20_000;
         let (mut mean0, mut mean5, mut traced) = (glam::DVec3::ZERO, glam::DVec3::ZERO, 0usize);
         for i in 0..n {
-            let mut kept = ContributionTable {
-                value: table.value.clone(),
-                live: table.live.clone(),
-            };
-            let mut u = [0.0f32; LANES];
-            u[0] = (i as f32 + 0.5) / n as f32;
-            u[5] = u[0];
-            kept.cull(ir.shadow_cull, &u);
-            assert_eq!(count(&kept, 5), 4, "equal terms are never culled");
+            let mut kept = ContributionTable::default();
+            for (&live, &value) in table.live.iter().zip(&table.value) {
+                kept.push(live, value);
+            }
+            kept.cull(ir.shadow_cull, (i as f32 + 0.5) / n as f32);
+            for (before, after) in table.live.iter().zip(&kept.live) {
+                assert!(
+                    *after == [false; LANES] || after == before,
+                    "a row is kept or dropped whole"
+                );
+            }
+            assert!(
+                kept.live[3][0] && kept.live[3][5],
+                "the dominant row is kept"
+            );
+            assert_eq!(kept.get(3, 0), table.get(3, 0), "and not reweighted");
             traced += count(&kept, 0) + count(&kept, 5);
             mean0 += sum(&kept, 0).as_dvec3() / n as f64;
             mean5 += sum(&kept, 5).as_dvec3() / n as f64;
         }
-        assert!(
-            (mean0 - expected0).abs().max_element() <= 1e-3 * expected0.max_element(),
-            "{mean0} vs {expected0}"
-        );
-        assert!((mean5 - expected5).abs().max_element() <= 1e-5 * expected5.max_element());
-        // The weak terms of lane 0 (11 of them, 0.07 of its sum each at most) are mostly not
-        // traced: of 16 candidates, fewer than 8 rays on average.
+        for (mean, expected) in [(mean0, expected0), (mean5, expected5)] {
+            assert!(
+                (mean - expected).abs().max_element() <= 1e-3 * expected.max_element(),
+                "{mean} vs {expected}"
+            );
+        }
+        // The eleven weak rows (0.28 of C together, t·C = 0.2·C) are mostly not traced: of 16
+        // contributions, fewer than 8 rays on average.
         let per_gather = traced as f64 / n as f64;
         assert!(per_gather < 8.0, "{per_gather} rays per gather");
     }
