@@ -84,8 +84,8 @@ pub const BSDF_LOBE: u32 = 3;
 pub const BSDF_DIRECTION: u32 = 4;
 /// Offset of the Russian roulette decision in a bounce block.
 pub const ROULETTE: u32 = 6;
-/// Offset of the shadow-ray culling number in a bounce block (instant radiosity's gather; the
-/// path tracer leaves it unused, as instant radiosity leaves the light choice and position).
+/// Offset of the shadow-ray culling number in a bounce block (instant radiosity's gather, drawn
+/// by the octet's first gathering lane; the path tracer leaves it unused, as instant radiosity leaves the light choice and position).
 pub const SHADOW_CULL: u32 = 7;
 
 /// First dimension of camera-path bounce `k`.
