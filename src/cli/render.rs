@@ -59,7 +59,7 @@ pub struct RenderArgs {
     /// ("inf" for none) [default: (5 / bounding-box diagonal)²].
     #[arg(long, value_name = "B")]
     pub bound: Option<f32>,
-    /// Instant radiosity: light paths per pass.
+    /// Instant radiosity: light paths per pass [default: 96].
     #[arg(long, value_name = "N")]
     pub vpl_paths: Option<u32>,
     /// Instant radiosity: camera samples per pixel per pass, each with its own interleaved VPL subset.
@@ -83,7 +83,7 @@ pub struct RenderArgs {
     pub near_specular: Option<f32>,
     /// Instant radiosity: a VPL whose terms at 8 neighbouring receivers sum to less than T times
     /// their unoccluded VPL sum traces its shadow rays only with probability terms/(T x sum),
-    /// weighted by the inverse (unbiased; 0 traces every ray) [default: 0].
+    /// weighted by the inverse (unbiased; 0 traces every ray) [default: 0.05].
     #[arg(long, value_name = "T")]
     pub shadow_cull: Option<f32>,
     /// Point set: see `--help` of the sampling layer (random, …).

@@ -29,12 +29,16 @@
 //!   passes moves from 0.00478 to 0.00483; at 48 paths, 4, 8 and 16 emitter VPLs per pass give
 //!   0.00411, 0.00392 and 0.00388: the direct light is a small part of the noise. (Both before
 //!   the light paths' emission direction moved to dimensions 0, 1.)
-//! - **Six light paths per camera sample** (N = 48, S = 8): once the emitter VPLs are a set of
-//!   their own, a path costs only its surface VPLs' shadow rays. On the Cornell box at 256²,
-//!   where the VPL set's noise is most of the image's, 48 paths reached 0.76× the MSE × seconds
-//!   of 32, and 64 were within the run's noise of 48; at 64², where the per-sample noise
-//!   weighs more, 48 cost 7 % more than 32 and 64 the same. Production images are larger than
-//!   64², so the default follows 256².
+//! - **Twelve light paths per camera sample, the weak VPLs culled** (N = 96, S = 8, t = 0.05):
+//!   every VPL's unoccluded term is cheap (8 lanes at once), its shadow rays are not, so the
+//!   gather evaluates twice the VPLs of the earlier default (6 per sample, no culling) and
+//!   traces a weak one in proportion to what it gives the octet (`ContributionTable::cull`).
+//!   Measured (docs/performance.md, "Fifth round"): seed variance at equal passes 0.756× on the
+//!   Cornell box at 256² for the same instructions (8 948.3 M → 8 946.6 M, 2 passes), and
+//!   0.97–1.04× the MSE × instructions on light-near-wall, caustics-glass, light-through-glass,
+//!   caustics-mirror and cornell-specular, where caustics or the VPL set's own noise hold the
+//!   error. 192 paths lower the Cornell box's variance further (0.54×) but cost 13 % more on
+//!   the mirror-and-glass box.
 //! - **The automatic bound** b = (5 / D)², D the scene's bounding-box diagonal: residual rays are
 //!   at most D/5 long. G scales as 1/length², so b scales with the scene, and a scaled scene
 //!   renders the same image (tested). The factor was chosen by equal-time error on the Cornell
@@ -49,12 +53,12 @@
 //! | name        | meaning                                              | default          |
 //! |-------------|------------------------------------------------------|------------------|
 //! | `bound`     | b, in 1/length² of the scene's units                 | (5/D)²           |
-//! | `vpl_paths` | light paths per pass (N)                             | 48               |
+//! | `vpl_paths` | light paths per pass (N)                             | 96               |
 //! | `direct_vpls` | emitter VPLs per pass (N_e), the direct light      | S                |
 //! | `subsets`   | camera samples per pixel per pass = VPL subsets (S)  | 8                |
-//! | `shadow_cull` | culling threshold T relative to the octet's VPL sum (`ContributionTable::cull`) | 0 (off) |
+//! | `shadow_cull` | culling threshold T relative to the octet's VPL sum (`ContributionTable::cull`) | 0.05 |
 //!
-//! A render bounded by time alone takes passes of S = 2, N = 12 (`crate::render::ir_settings`).
+//! A render bounded by time alone takes passes of S = 2, N = 24 (`crate::render::ir_settings`).
 
 use super::gather::{uniform_contributions, ContributionTable, ReceiverLanes, UniformVpl};
 use super::{contributes, IrSettings, RayCounts};
@@ -76,12 +80,12 @@ use glam::Vec3;
 pub const SAFETY_DEPTH: u32 = 1024;
 /// Default caustic light paths per pass, per pixel of the film (M = this × width × height).
 pub const DEFAULT_CAUSTIC_PATHS_PER_PIXEL: f32 = 1.0;
-/// Default light paths per pass: 6 per camera sample (see the module doc's decisions).
-pub const DEFAULT_VPL_PATHS: u32 = 48;
+/// Default light paths per pass: 12 per camera sample (see the module doc's decisions).
+pub const DEFAULT_VPL_PATHS: u32 = 96;
 /// Default camera samples per pixel per pass (= VPL subsets).
 pub const DEFAULT_SUBSETS: u32 = 8;
 /// Default shadow-ray culling threshold, relative to the octet's unoccluded VPL sum.
-pub const DEFAULT_SHADOW_CULL: f32 = 0.0;
+pub const DEFAULT_SHADOW_CULL: f32 = 0.05;
 
 /// How the weak singularity is treated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
