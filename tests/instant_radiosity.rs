@@ -283,7 +283,7 @@ fn same_mean_with(
 }
 
 /// Shadow-ray culling (`--shadow-cull`) is unbiased and saves rays: at an aggressive threshold
-/// (VPLs below 30 % of the octet's VPL sum roulette their shadow rays), the Cornell box and
+/// (VPLs below 30 % of each receiver's VPL sum roulette their shadow rays), the Cornell box and
 /// the glossy box trace far fewer shadow rays and their image means agree with the
 /// every-ray render within 4 combined standard errors.
 #[test]

@@ -81,9 +81,9 @@ pub struct RenderArgs {
     /// never connected to a VPL ("inf": only mirror and glass) [default: 100].
     #[arg(long, value_name = "N")]
     pub near_specular: Option<f32>,
-    /// Instant radiosity: a VPL whose terms at 8 neighbouring receivers sum to less than T times
-    /// their unoccluded VPL sum traces its shadow rays only with probability terms/(T x sum),
-    /// weighted by the inverse (unbiased; 0 traces every ray) [default: 0.05].
+    /// Instant radiosity: a VPL whose term at each of 8 neighbouring receivers is below T times
+    /// that receiver's unoccluded VPL sum traces its shadow rays only with probability
+    /// max(term/(T x sum)), weighted by the inverse (unbiased; 0 traces every ray) [default: 0.05].
     #[arg(long, value_name = "T")]
     pub shadow_cull: Option<f32>,
     /// Point set: see `--help` of the sampling layer (random, …).

@@ -158,8 +158,6 @@ pub(super) struct ContributionTable {
     pub value: Vec<[[f32; 8]; 3]>,
     /// By row and lane: c exists and waits for its shadow ray.
     pub live: Vec<[bool; 8]>,
-    /// By row: Y_j, for culling.
-    row_luminance: Vec<f32>,
 }
 
 impl ContributionTable {
@@ -183,53 +181,55 @@ impl ContributionTable {
         Vec3::new(v[0][l], v[1][l], v[2][l])
     }
 
-    /// Shadow-ray culling, unbiased, a row at a time: with Y_j the luminance of row j's live
-    /// contributions summed over the lanes and C = Σ_j Y_j, a row with Y_j < t·C keeps its
-    /// contributions with probability p_j = Y_j / (t·C), all lanes together, and they are then
-    /// weighted by 1/p_j, so each lane's E[c'] = c: VPLs are sampled in proportion to what they
-    /// give the octet, and at most about 1/t weak rows are traced. Deciding for the row, not per
-    /// lane, keeps a kept VPL's shadow rays one coherent packet from the 8 neighbouring
+    /// Shadow-ray culling, unbiased, a row at a time. With Y_jl the luminance of row j's term
+    /// at lane l and C_l = Σ_j Y_jl that lane's VPL sum, a row whose live terms are all weak
+    /// (0 < Y_jl < t·C_l) keeps them with probability p_j = max_l Y_jl / (t·C_l), all lanes
+    /// together, and they are then weighted by 1/p_j, so each lane's E[c'] = c. A lane's term
+    /// is kept at least as often as a decision for that lane alone would keep it, so no lane's
+    /// variance exceeds per-lane culling's, and an octet with one dominant lane (a VPL in a
+    /// crease) does not starve the others, as a threshold on the octet's sum would. Deciding for
+    /// the row keeps a kept VPL's shadow rays one coherent packet from the 8 neighbouring
     /// receivers (per-lane decisions scattered them over packets of mixed VPLs, and Embree's
-    /// time per ray rose with it; docs/performance.md, "Fifth round"). Relative to C, the image
-    /// does not change with the scene's units or the lights' power. The k-th weak row decides
-    /// by u_k = frac(u + k·φ⁻¹), u uniform: each u_k is uniform, and together they are
-    /// stratified. Rows with a non-finite Y_j or with Y_j = 0 (underflow) are always traced.
+    /// time per ray rose with it; docs/performance.md, "Fifth round"). Relative to C_l, the
+    /// image does not change with the scene's units or the lights' power. The k-th weak row
+    /// decides by u_k = frac(u + k·φ⁻¹), u uniform: each u_k is uniform, and together they are
+    /// stratified. A row with a live term that is non-finite or of luminance 0 (underflow), or
+    /// at a lane whose sum is not finite, is always traced.
     #[inline(always)]
     pub fn cull(&mut self, t: f32, u: f32) {
         const GOLDEN: f32 = 0.618_034;
-        // Y_j lane-parallel (the AVX2 build runs it 8 wide), then summed as a fixed tree.
-        let row_luminance = |live: &[bool; 8], value: &[[f32; 8]; 3]| -> f32 {
-            // A select, not a product: a lane without a contribution may hold a NaN.
-            let y: [f32; 8] = std::array::from_fn(|l| {
-                let y = value[0][l] * 0.2126 + value[1][l] * 0.7152 + value[2][l] * 0.0722;
-                if live[l] {
-                    y
-                } else {
-                    0.0
-                }
-            });
-            ((y[0] + y[1]) + (y[2] + y[3])) + ((y[4] + y[5]) + (y[6] + y[7]))
+        // Lane-parallel (the AVX2 build runs each row 8 wide); plain loops, because an
+        // iterator adapter's `fold` can stay out of line, outside the AVX2 code.
+        let luminance = |value: &[[f32; 8]; 3]| -> [f32; 8] {
+            std::array::from_fn(|l| {
+                value[0][l] * 0.2126 + value[1][l] * 0.7152 + value[2][l] * 0.0722
+            })
         };
-        // Plain loops: an iterator adapter's `fold` can stay out of line, outside the AVX2 code.
-        self.row_luminance.clear();
-        let mut total = 0.0f32;
+        let mut threshold = [0.0f32; 8];
         for (live, value) in self.live.iter().zip(&self.value) {
-            let y = row_luminance(live, value);
-            self.row_luminance.push(y);
-            total += y;
+            let y = luminance(value);
+            for l in 0..8 {
+                // A select, not a product: a lane without a contribution may hold a NaN.
+                threshold[l] += if live[l] { y[l] } else { 0.0 };
+            }
         }
-        let threshold = if total.is_finite() { total * t } else { 0.0 };
+        for th in &mut threshold {
+            *th = if th.is_finite() { *th * t } else { 0.0 };
+        }
         let mut k = 0u32;
-        for ((live, value), &y) in self
-            .live
-            .iter_mut()
-            .zip(&mut self.value)
-            .zip(&self.row_luminance)
-        {
-            if !(y > 0.0 && y < threshold) {
+        for (live, value) in self.live.iter_mut().zip(&mut self.value) {
+            let y = luminance(value);
+            let mut strong = false;
+            let mut p = 0.0f32;
+            for l in 0..8 {
+                let weak = y[l] > 0.0 && y[l] < threshold[l];
+                strong |= live[l] & !weak;
+                let q = y[l] / threshold[l];
+                p = if live[l] & weak && q > p { q } else { p };
+            }
+            if strong || !live.contains(&true) {
                 continue;
             }
-            let p = y / threshold;
             let u_k = (u + k as f32 * GOLDEN).fract();
             k += 1;
             if u_k < p {

@@ -33,11 +33,11 @@
 //!   every VPL's unoccluded term is cheap (8 lanes at once), its shadow rays are not, so the
 //!   gather evaluates twice the VPLs of the earlier default (6 per sample, no culling) and
 //!   traces a weak one in proportion to what it gives the octet (`ContributionTable::cull`).
-//!   Measured (docs/performance.md, "Fifth round"): seed variance at equal passes 0.756× on the
-//!   Cornell box at 256² for the same instructions (8 948.3 M → 8 946.6 M, 2 passes), and
-//!   0.97–1.04× the MSE × instructions on light-near-wall, caustics-glass, light-through-glass,
-//!   caustics-mirror and cornell-specular, where caustics or the VPL set's own noise hold the
-//!   error. 192 paths lower the Cornell box's variance further (0.54×) but cost 13 % more on
+//!   Measured (docs/performance.md, "Fifth round"): seed variance at equal passes 0.746× on the
+//!   Cornell box at 256² for 1.082× the instructions (8 948.3 M → 9 681.4 M, 2 passes), and
+//!   0.97–1.05× the MSE × instructions on light-near-wall, caustics-glass, light-through-glass,
+//!   caustics-mirror, cornell-specular and cornell-glossy, where caustics, chains or glossy VPLs
+//!   (computed a lane at a time) hold the error or the time. 192 paths lower the Cornell box's variance further (0.54×) but cost 13 % more on
 //!   the mirror-and-glass box.
 //! - **The automatic bound** b = (5 / D)², D the scene's bounding-box diagonal: residual rays are
 //!   at most D/5 long. G scales as 1/length², so b scales with the scene, and a scaled scene
@@ -56,7 +56,7 @@
 //! | `vpl_paths` | light paths per pass (N)                             | 96               |
 //! | `direct_vpls` | emitter VPLs per pass (N_e), the direct light      | S                |
 //! | `subsets`   | camera samples per pixel per pass = VPL subsets (S)  | 8                |
-//! | `shadow_cull` | culling threshold T relative to the octet's VPL sum (`ContributionTable::cull`) | 0.05 |
+//! | `shadow_cull` | culling threshold T relative to each receiver's VPL sum, decided per VPL of the octet (`ContributionTable::cull`) | 0.05 |
 //!
 //! A render bounded by time alone takes passes of S = 2, N = 24 (`crate::render::ir_settings`).
 
@@ -84,7 +84,7 @@ pub const DEFAULT_CAUSTIC_PATHS_PER_PIXEL: f32 = 1.0;
 pub const DEFAULT_VPL_PATHS: u32 = 96;
 /// Default camera samples per pixel per pass (= VPL subsets).
 pub const DEFAULT_SUBSETS: u32 = 8;
-/// Default shadow-ray culling threshold, relative to the octet's unoccluded VPL sum.
+/// Default shadow-ray culling threshold, relative to each receiver's unoccluded VPL sum.
 pub const DEFAULT_SHADOW_CULL: f32 = 0.05;
 
 /// How the weak singularity is treated.
@@ -150,7 +150,7 @@ pub struct InstantRadiosity {
     caustic_density: f32,
     /// The caustic strategies and their weights (M is 0 when no caustic paths are traced).
     caustics: CausticMis,
-    /// Shadow-ray culling threshold t, relative to the octet's unoccluded VPL sum (0: off).
+    /// Shadow-ray culling threshold t, relative to each receiver's unoccluded VPL sum (0: off).
     shadow_cull: f32,
 }
 
@@ -467,7 +467,7 @@ impl InstantRadiosity {
         };
         let cull = if self.shadow_cull > 0.0 {
             format!(
-                ", shadow rays of VPLs below {} x the octet's VPL sum culled by roulette",
+                ", shadow rays of VPLs below {} x each receiver's VPL sum culled by roulette",
                 self.shadow_cull
             )
         } else {
@@ -1249,9 +1249,10 @@ mod tests {
     #[test]
     fn culling_keeps_each_receivers_expected_sum() {
         // Two receivers of one octet: lane 0 with a dominant term (row 3) and many weak ones,
-        // lane 5 with four equal terms, one of them in row 3, and the decisions averaged over u
-        // on a fine grid: the expectation over u of what is kept is each lane's sum, a row is
-        // kept or dropped in all its lanes at once, and the dominant row is always kept.
+        // lane 5 with four equal terms (rows 0, 3, 6, 9; each 1/4 of its sum, none below t·C
+        // for t < 1/4), and the decisions averaged over u on a fine grid: the expectation over u
+        // of what is kept is each lane's sum, a row is kept or dropped in all its lanes at once,
+        // and a row strong in any lane is always kept, unweighted.
         let settings = IrSettings {
             shadow_cull: Some(0.2),
             ..Default::default()
@@ -1294,11 +1295,10 @@ mod tests {
                     "a row is kept or dropped whole"
                 );
             }
-            assert!(
-                kept.live[3][0] && kept.live[3][5],
-                "the dominant row is kept"
-            );
-            assert_eq!(kept.get(3, 0), table.get(3, 0), "and not reweighted");
+            for j in [0, 3, 6, 9] {
+                assert_eq!(kept.live[j], table.live[j], "row {j} is strong in lane 5");
+                assert_eq!(kept.get(j, 0), table.get(j, 0), "and not reweighted");
+            }
             traced += count(&kept, 0) + count(&kept, 5);
             mean0 += sum(&kept, 0).as_dvec3() / n as f64;
             mean5 += sum(&kept, 5).as_dvec3() / n as f64;
@@ -1309,10 +1309,14 @@ mod tests {
                 "{mean} vs {expected}"
             );
         }
-        // The eleven weak rows (0.28 of C together, t·C = 0.2·C) are mostly not traced: of 16
-        // contributions, fewer than 8 rays on average.
+        // The 8 rows weak in lane 0 alone (0.15 of its sum together, t·C = 0.2·C) are mostly
+        // not traced: of 16 contributions, the 8 of the strong rows and 0.75 on average of the
+        // rest.
         let per_gather = traced as f64 / n as f64;
-        assert!(per_gather < 8.0, "{per_gather} rays per gather");
+        assert!(
+            per_gather > 8.0 && per_gather < 9.0,
+            "{per_gather} rays per gather"
+        );
     }
 
     #[test]

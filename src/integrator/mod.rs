@@ -147,7 +147,7 @@ pub struct IrSettings {
     pub caustics: Option<crate::vpl::CausticStrategy>,
     /// Phong exponent from which a lobe is a chain lobe (sampled, never connected).
     pub near_specular: Option<f32>,
-    /// Shadow-ray culling threshold, relative to the octet's unoccluded VPL sum (0: off).
+    /// Shadow-ray culling threshold, relative to each receiver's unoccluded VPL sum (0: off).
     pub shadow_cull: Option<f32>,
 }
 
