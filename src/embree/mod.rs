@@ -719,9 +719,9 @@ fn unpack_hits(p: &sys::rd_rayhit8, hits: &mut [Option<Hit>]) {
 
 /// Shadow segments written straight into Embree's 8-wide packets, in the order they are pushed,
 /// for one [`Accel::occlude_segments`] call: the gather's rays go from its contribution table
-/// into the packets with no `Ray` array and no transposition in between (the candidate list,
-/// its rays and their packing were a fifth of an instant-radiosity render's own time in the
-/// profile, docs/performance.md "Fifth round"). The packets are kept between uses.
+/// into the packets with no `Ray` array and no transposition in between (`occluded_batch`
+/// with its packing alone was 5.4 % of an instant-radiosity render's time in the profile,
+/// docs/performance.md "Fifth round"). The packets are kept between uses.
 #[derive(Default)]
 pub struct SegmentPackets {
     packets: Vec<sys::rd_ray8>,
@@ -761,9 +761,9 @@ impl SegmentPackets {
             // A packet is initialised whole when its first lane is written, so its unused
             // lanes are inactive and every field is set, whatever the buffer held before.
             if p == self.packets.len() {
-                self.packets.push(INACTIVE_PACKET);
+                self.packets.push(pack_rays(&[]));
             } else {
-                self.packets[p] = INACTIVE_PACKET;
+                self.packets[p] = pack_rays(&[]);
             }
         }
         self.len += 1;
@@ -828,22 +828,6 @@ impl Accel {
         };
     }
 }
-
-/// A packet of 8 inactive lanes with every field set ([`INACTIVE_LANE`], time 0, all-ones mask).
-const INACTIVE_PACKET: sys::rd_ray8 = sys::rd_ray8 {
-    org_x: [0.0; 8],
-    org_y: [0.0; 8],
-    org_z: [0.0; 8],
-    tnear: [1.0; 8],
-    dir_x: [0.0; 8],
-    dir_y: [0.0; 8],
-    dir_z: [1.0; 8],
-    time: [0.0; 8],
-    tfar: [0.0; 8],
-    mask: [u32::MAX; 8],
-    id: [0; 8],
-    flags: [0; 8],
-};
 
 /// Rays per call into the shim's packet functions: enough to amortise the call and the MXCSR
 /// switch, few enough for the packets to stay on the stack (32 × 672 B for closest hits).

@@ -13,6 +13,7 @@
 //! scalar one; the loops are plain enough for the compiler to vectorise in the AVX2 build
 //! ([`crate::simd`]).
 
+use crate::material::luminance;
 use crate::vpl::{Vpl, VplKind};
 use glam::Vec3;
 
@@ -200,14 +201,12 @@ impl ContributionTable {
         const GOLDEN: f32 = 0.618_034;
         // Lane-parallel (the AVX2 build runs each row 8 wide); plain loops, because an
         // iterator adapter's `fold` can stay out of line, outside the AVX2 code.
-        let luminance = |value: &[[f32; 8]; 3]| -> [f32; 8] {
-            std::array::from_fn(|l| {
-                value[0][l] * 0.2126 + value[1][l] * 0.7152 + value[2][l] * 0.0722
-            })
+        let lane_luminance = |value: &[[f32; 8]; 3]| -> [f32; 8] {
+            std::array::from_fn(|l| luminance(Vec3::new(value[0][l], value[1][l], value[2][l])))
         };
         let mut threshold = [0.0f32; 8];
         for (live, value) in self.live.iter().zip(&self.value) {
-            let y = luminance(value);
+            let y = lane_luminance(value);
             for l in 0..8 {
                 // A select, not a product: a lane without a contribution may hold a NaN.
                 threshold[l] += if live[l] { y[l] } else { 0.0 };
@@ -218,7 +217,7 @@ impl ContributionTable {
         }
         let mut k = 0u32;
         for (live, value) in self.live.iter_mut().zip(&mut self.value) {
-            let y = luminance(value);
+            let y = lane_luminance(value);
             let mut strong = false;
             let mut p = 0.0f32;
             for l in 0..8 {
