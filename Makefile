@@ -13,9 +13,12 @@ test: deps
 
 # The C API (capi/): builds libradiant.so/.a; its tests check the header is current, compile and
 # run the C test program under AddressSanitizer (bitwise against the library) and the C example.
+# The library is built together with the tests (--lib --tests): the tests' dev-dependencies
+# change the features of shared crates, so a plain `cargo build` first would compile radiant a
+# second time for the same tests (45 s of CI).
 .PHONY: test-c test-python
 test-c: deps
-	cargo build --release -p radiant-capi
+	cargo build --release -p radiant-capi --lib --tests
 	cargo test --release -p radiant-capi
 
 # The Python module (python/), installed as the README says into a venv under target/, where
