@@ -7,14 +7,14 @@
 //!
 //! nonzero only where y sees x from the side it is seen from and x lights y's side. Here it is
 //! computed for all lanes at once, structure of arrays, with no branch: every lane runs the same
-//! arithmetic and a mask says which contributions exist. The operations and their order are
-//! those of the scalar `InstantRadiosity::unoccluded_contribution` (glam's dot product is
-//! ((x·x' + y·y') + z·z'), f32::min keeps the non-NaN operand), so a lane's value is bitwise the
-//! scalar one; the loops are plain enough for the compiler to vectorise in the AVX2 build
+//! arithmetic and a mask says which contributions exist. Each lane runs
+//! [`uniform_contribution`], the same function the scalar
+//! `InstantRadiosity::unoccluded_contribution` calls, so a lane's value is bitwise the scalar
+//! one; the loops are plain enough for the compiler to vectorise in the AVX2 build
 //! ([`crate::simd`]).
 
 use crate::material::luminance;
-use crate::vpl::{Vpl, VplKind};
+use crate::vpl::UniformVpl;
 use glam::Vec3;
 
 /// Receivers of one gather, by lane.
@@ -64,90 +64,124 @@ impl ReceiverLanes {
     }
 }
 
-/// What of a uniformly radiating VPL the lanes need.
-#[derive(Clone, Copy, Debug)]
-pub(super) struct UniformVpl {
-    /// Position x.
-    pub p: Vec3,
-    /// Shading normal (the cosine at x).
-    pub n: Vec3,
-    /// Geometric normal.
-    pub ng: Vec3,
-    /// For a surface VPL, (wi · n_g, wi · n): the side the light arrived on; `None` for an
-    /// area emitter, which lights the side of its normal.
-    pub arrived: Option<(f32, f32)>,
-    /// α times what it radiates.
-    pub radiated: Vec3,
+/// c of uniform VPL `x` at one diffuse receiver y (position `p`, normals `ng` and `ns`, seen
+/// from the side `side` = ω_o · n_g, with ω_o · n_s = `wo_z`, ρ/π = `albedo`), bound `b`, and
+/// whether it exists and is worth a shadow ray (see [`super::contributes`]).
+///
+/// With d = x − y, a cosine is d·n / ‖d‖, so G = (|d·n_x| / ‖d‖²)(|d·n_y| / ‖d‖²): one
+/// division and no square root, and the side tests take the signs of d's dot products. ‖d‖² is
+/// held at the smallest normal float or above, so each factor stays finite (at most 1/‖d‖) and
+/// a grazing cosine of exactly 0 gives G = 0, never 0 · ∞. The one definition serves the lanes
+/// and the scalar path, so both give the same bits.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(super) fn uniform_contribution(
+    x: &UniformVpl,
+    p: [f32; 3],
+    ng: [f32; 3],
+    ns: [f32; 3],
+    side: f32,
+    wo_z: f32,
+    albedo: [f32; 3],
+    b: f32,
+) -> (bool, [f32; 3]) {
+    let dx = x.p.x - p[0];
+    let dy = x.p.y - p[1];
+    let dz = x.p.z - p[2];
+    let d2 = dx * dx + dy * dy + dz * dz;
+    // y reflects only on the side it is seen from (`!(… <= 0)`: a NaN passes, to be counted).
+    let seen_side = !((dx * ng[0] + dy * ng[1] + dz * ng[2]) * side <= 0.0);
+    let dot_y = dx * ns[0] + dy * ns[1] + dz * ns[2];
+    let reflects = dot_y * wo_z > 0.0;
+    // x lights only the side its light arrived on (an emitter: its front); d points away from x.
+    let dot_x = -(dx * x.n.x + dy * x.n.y + dz * x.n.z);
+    // (Both sides are computed and one is selected: no branch in the lane loop.)
+    let dot_xg = -(dx * x.ng.x + dy * x.ng.y + dz * x.ng.z);
+    let arrived_side = !(dot_xg * x.arrived.0 <= 0.0) & !(dot_x * x.arrived.1 <= 0.0);
+    let front = !(dot_x <= 0.0);
+    let lit_side = (x.surface & arrived_side) | (!x.surface & front);
+    let inv = 1.0 / d2.max(f32::MIN_POSITIVE);
+    let g = ((dot_x.abs() * inv) * (dot_y.abs() * inv)).min(b);
+    let c = [
+        x.radiated.x * albedo[0] * g,
+        x.radiated.y * albedo[1] * g,
+        x.radiated.z * albedo[2] * g,
+    ];
+    let finite = c[0].is_finite() & c[1].is_finite() & c[2].is_finite();
+    let max = if c[0] > if c[1] > c[2] { c[1] } else { c[2] } {
+        c[0]
+    } else if c[1] > c[2] {
+        c[1]
+    } else {
+        c[2]
+    };
+    let contributes = !finite | (max > 0.0);
+    (
+        (d2 > 0.0) & seen_side & lit_side & reflects & contributes,
+        c,
+    )
 }
 
-impl UniformVpl {
-    /// `vpl`'s, when it radiates uniformly.
-    pub fn of(vpl: &Vpl) -> Option<Self> {
-        Some(UniformVpl {
-            p: vpl.p,
-            n: vpl.frame.n,
-            ng: vpl.ng,
-            arrived: match vpl.kind {
-                VplKind::Surface { wi, .. } => Some((wi.dot(vpl.ng), wi.dot(vpl.frame.n))),
-                VplKind::Emitter { .. } => None,
-            },
-            radiated: vpl.uniform?,
-        })
-    }
-}
-
-/// The contributions c of `vpl` to the active lanes of `r`, bound `b`: `mask[l]` when lane l's
-/// contribution exists and is worth a shadow ray (see [`super::contributes`]).
+/// [`uniform_contribution`] of `vpl` at the active lanes of `r`, bound `b`, into one row of
+/// the table: `live[l]` when lane l's contribution exists and is worth a shadow ray, `value`
+/// its c (written in place: a row is 104 bytes, and moving it through return values cost more
+/// than computing it).
 #[inline(always)]
 pub(super) fn uniform_contributions(
     vpl: &UniformVpl,
     r: &ReceiverLanes,
     b: f32,
-) -> ([bool; 8], [[f32; 8]; 3]) {
-    let mut mask = [false; 8];
-    let mut value = [[0.0f32; 8]; 3];
-    let (wi_ng, wi_n) = vpl.arrived.unwrap_or((1.0, 1.0));
-    let surface = vpl.arrived.is_some();
+    live: &mut [bool; 8],
+    value: &mut [[f32; 8]; 3],
+) {
+    // A copy, so the compiler sees the VPL fixed while the row is written.
+    let vpl = *vpl;
     for l in 0..8 {
-        let dx = vpl.p.x - r.p[0][l];
-        let dy = vpl.p.y - r.p[1][l];
-        let dz = vpl.p.z - r.p[2][l];
-        let d2 = dx * dx + dy * dy + dz * dz;
-        let s = d2.sqrt();
-        let (wx, wy, wz) = (dx / s, dy / s, dz / s);
-        // y reflects only on the side it is seen from.
-        let seen_side = !((wx * r.ng[0][l] + wy * r.ng[1][l] + wz * r.ng[2][l]) * r.side[l] <= 0.0);
-        let cos_y = wx * r.ns[0][l] + wy * r.ns[1][l] + wz * r.ns[2][l];
-        let (vx, vy, vz) = (-wx, -wy, -wz);
-        let cos_x = vx * vpl.n.x + vy * vpl.n.y + vz * vpl.n.z;
-        // x lights only the side its light arrived on (an emitter: its front).
-        let lit_side = if surface {
-            !((vx * vpl.ng.x + vy * vpl.ng.y + vz * vpl.ng.z) * wi_ng <= 0.0 || cos_x * wi_n <= 0.0)
-        } else {
-            !(cos_x <= 0.0)
-        };
-        let reflects = cos_y * r.wo_z[l] > 0.0;
-        let g = (cos_x.abs() * cos_y.abs() / d2).min(b);
-        let c = [
-            vpl.radiated.x * r.albedo[0][l] * g,
-            vpl.radiated.y * r.albedo[1][l] * g,
-            vpl.radiated.z * r.albedo[2][l] * g,
-        ];
-        let finite = c[0].is_finite() && c[1].is_finite() && c[2].is_finite();
-        let max = if c[0] > if c[1] > c[2] { c[1] } else { c[2] } {
-            c[0]
-        } else if c[1] > c[2] {
-            c[1]
-        } else {
-            c[2]
-        };
-        let contributes = !finite || max > 0.0;
-        mask[l] = r.active[l] && d2 > 0.0 && seen_side && lit_side && reflects && contributes;
+        let lane = |a: &[[f32; 8]; 3]| [a[0][l], a[1][l], a[2][l]];
+        let (m, c) = uniform_contribution(
+            &vpl,
+            lane(&r.p),
+            lane(&r.ng),
+            lane(&r.ns),
+            r.side[l],
+            r.wo_z[l],
+            lane(&r.albedo),
+            b,
+        );
+        live[l] = r.active[l] & m;
         for k in 0..3 {
             value[k][l] = c[k];
         }
     }
-    (mask, value)
+}
+
+/// The lanes set in `live`, as bits: the eight 0/1 bytes gathered into the top byte by one
+/// multiplication (byte i meets bit 7 − i of the constant's byte 7 − i at bit 56 + i, and no two
+/// partial products share a bit, so nothing carries).
+#[inline(always)]
+pub(super) fn lane_mask(live: &[bool; 8]) -> u8 {
+    const GATHER: u64 = 0x0102_0408_1020_4080;
+    (u64::from_le_bytes(live.map(u8::from)).wrapping_mul(GATHER) >> 56) as u8
+}
+
+/// The indices of the bits set in `mask`, in increasing order.
+#[inline(always)]
+pub(super) fn set_bits(mut mask: u8) -> impl Iterator<Item = usize> {
+    std::iter::from_fn(move || {
+        (mask != 0).then(|| {
+            let l = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            l
+        })
+    })
+}
+
+/// The largest of 8 values, as a tree of lane-wise maxima (the compiler keeps it in SIMD
+/// registers; a running maximum would be a chain of 8 dependent steps).
+#[inline(always)]
+fn max8(q: [f32; 8]) -> f32 {
+    let a: [f32; 4] = std::array::from_fn(|i| q[i].max(q[i + 4]));
+    a[0].max(a[2]).max(a[1].max(a[3]))
 }
 
 /// The unoccluded VPL contributions of one gather: a row per VPL of the subset, in subset
@@ -159,17 +193,21 @@ pub(super) struct ContributionTable {
     pub value: Vec<[[f32; 8]; 3]>,
     /// By row and lane: c exists and waits for its shadow ray.
     pub live: Vec<[bool; 8]>,
+    /// By row and lane: the luminance of c (culling's scratch).
+    luminance: Vec<[f32; 8]>,
 }
 
 impl ContributionTable {
-    /// No rows (the buffers stay allocated).
-    pub fn clear(&mut self) {
-        self.value.clear();
-        self.live.clear();
+    /// `n` rows to be written in place, their previous contents stale (the buffers only grow).
+    #[inline(always)]
+    pub fn rows(&mut self, n: usize) -> impl Iterator<Item = (&mut [bool; 8], &mut [[f32; 8]; 3])> {
+        self.live.resize(n, [false; 8]);
+        self.value.resize(n, [[0.0; 8]; 3]);
+        self.live.iter_mut().zip(self.value.iter_mut())
     }
 
-    /// Appends the row of one VPL.
-    #[inline(always)]
+    /// Appends the row of one VPL (the tests build tables this way).
+    #[cfg(test)]
     pub fn push(&mut self, live: [bool; 8], value: [[f32; 8]; 3]) {
         self.live.push(live);
         self.value.push(value);
@@ -199,42 +237,57 @@ impl ContributionTable {
     #[inline(always)]
     pub fn cull(&mut self, t: f32, u: f32) {
         const GOLDEN: f32 = 0.618_034;
-        // Lane-parallel (the AVX2 build runs each row 8 wide); plain loops, because an
-        // iterator adapter's `fold` can stay out of line, outside the AVX2 code.
-        let lane_luminance = |value: &[[f32; 8]; 3]| -> [f32; 8] {
-            std::array::from_fn(|l| luminance(Vec3::new(value[0][l], value[1][l], value[2][l])))
-        };
+        // Lane-parallel (the AVX2 build runs each row 8 wide); plain loops and selects, because
+        // an iterator adapter's `fold` can stay out of line, outside the AVX2 code, and a
+        // short-circuit `&&` is a branch per lane. Each row's luminance is computed once.
+        self.luminance.clear();
         let mut threshold = [0.0f32; 8];
         for (live, value) in self.live.iter().zip(&self.value) {
-            let y = lane_luminance(value);
+            // A select, not a product: a lane without a contribution may hold a NaN. Its
+            // luminance is 0, so it is neither weak nor strong below.
+            let y: [f32; 8] = std::array::from_fn(|l| {
+                let y = luminance(Vec3::new(value[0][l], value[1][l], value[2][l]));
+                if live[l] {
+                    y
+                } else {
+                    0.0
+                }
+            });
             for l in 0..8 {
-                // A select, not a product: a lane without a contribution may hold a NaN.
-                threshold[l] += if live[l] { y[l] } else { 0.0 };
+                threshold[l] += y[l];
             }
+            self.luminance.push(y);
         }
         for th in &mut threshold {
             *th = if th.is_finite() { *th * t } else { 0.0 };
         }
+        // 1/(t·C_l): finite wherever a term is weak (0 < Y < t·C_l).
+        let inverse: [f32; 8] = std::array::from_fn(|l| 1.0 / threshold[l]);
         let mut k = 0u32;
-        for (live, value) in self.live.iter_mut().zip(&mut self.value) {
-            let y = lane_luminance(value);
-            let mut strong = false;
-            let mut p = 0.0f32;
+        for ((live, value), y) in self
+            .live
+            .iter_mut()
+            .zip(&mut self.value)
+            .zip(&self.luminance)
+        {
+            let mut weak = 0u8;
             for l in 0..8 {
-                let weak = y[l] > 0.0 && y[l] < threshold[l];
-                strong |= live[l] & !weak;
-                let q = y[l] / threshold[l];
-                p = if live[l] & weak && q > p { q } else { p };
+                weak |= (((y[l] > 0.0) & (y[l] < threshold[l])) as u8) << l;
             }
-            if strong || !live.contains(&true) {
-                continue;
+            let live_bits = lane_mask(live);
+            if live_bits & !weak != 0 || live_bits == 0 {
+                continue; // a strong term, or nothing to trace
             }
+            // Every live term is weak, so its q = Y/(t·C_l) is a number in (0, 1); the other
+            // lanes give 0 or 0·∞ = NaN, which `f32::max` passes over.
+            let p = max8(std::array::from_fn(|l| y[l] * inverse[l]));
             let u_k = (u + k as f32 * GOLDEN).fract();
             k += 1;
             if u_k < p {
+                let scale = 1.0 / p;
                 for channel in value.iter_mut() {
                     for c in channel.iter_mut() {
-                        *c /= p;
+                        *c *= scale;
                     }
                 }
             } else {

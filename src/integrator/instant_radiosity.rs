@@ -60,7 +60,10 @@
 //!
 //! A render bounded by time alone takes passes of S = 2, N = 24 (`crate::render::ir_settings`).
 
-use super::gather::{uniform_contributions, ContributionTable, ReceiverLanes, UniformVpl};
+use super::gather::{
+    lane_mask, set_bits, uniform_contribution, uniform_contributions, ContributionTable,
+    ReceiverLanes,
+};
 use super::{contributes, IrSettings, RayCounts};
 use crate::camera::Camera;
 use crate::embree::SegmentPackets;
@@ -72,7 +75,7 @@ use crate::sampling::{dimensions as dim, SampleStream, Sampler};
 use crate::scene::{Scene, SurfaceHit};
 use crate::simd;
 use crate::vpl::{
-    generate_vpls, trace_caustics, CausticMis, CausticStrategy, Vpl, VplKind, VplPass,
+    generate_vpls, trace_caustics, CausticMis, CausticStrategy, UniformVpl, Vpl, VplKind, VplPass,
 };
 use glam::Vec3;
 
@@ -241,27 +244,6 @@ struct Vertex {
     weights: Weights,
     /// Its VPL sum is needed (a connectable lobe with a positive weight).
     gathers: bool,
-}
-
-/// The lanes set in `live`, as bits: the eight 0/1 bytes gathered into the top byte by one
-/// multiplication (byte i meets bit 7 − i of the constant's byte 7 − i at bit 56 + i, and no two
-/// partial products share a bit, so nothing carries).
-#[inline(always)]
-fn lane_mask(live: &[bool; LANES]) -> u8 {
-    const GATHER: u64 = 0x0102_0408_1020_4080;
-    (u64::from_le_bytes(live.map(u8::from)).wrapping_mul(GATHER) >> 56) as u8
-}
-
-/// The indices of the bits set in `mask`, in increasing order.
-#[inline(always)]
-fn set_bits(mut mask: u8) -> impl Iterator<Item = usize> {
-    std::iter::from_fn(move || {
-        (mask != 0).then(|| {
-            let l = mask.trailing_zeros() as usize;
-            mask &= mask - 1;
-            l
-        })
-    })
 }
 
 /// A gather's buffers, kept for the octet's whole path: its contribution table and the
@@ -954,14 +936,19 @@ impl InstantRadiosity {
                 }
             }
         }
-        table.clear();
-        for vpl in vpls {
-            let uniform = UniformVpl::of(vpl)
-                .filter(|u| contributes(u.radiated))
-                .map(|u| uniform_contributions(&u, &lanes, self.bound));
-            let (one_by_one, (mut live, mut value)) = match uniform {
-                Some(lane_parallel) => (scalar, lane_parallel),
-                None => (every, ([false; LANES], [[0.0; LANES]; 3])),
+        let uniform = pass.subset_uniform(subset);
+        debug_assert_eq!(uniform.len(), vpls.len(), "a uniform view per VPL");
+        let rows = vpls.iter().zip(uniform);
+        for ((vpl, uniform), (live, value)) in rows.zip(table.rows(vpls.len())) {
+            let one_by_one = match uniform.as_ref().filter(|u| contributes(u.radiated)) {
+                Some(u) => {
+                    uniform_contributions(u, &lanes, self.bound, live, value);
+                    scalar
+                }
+                None => {
+                    *live = [false; LANES];
+                    every
+                }
             };
             for lane in set_bits(one_by_one) {
                 let Some(r) = &receivers[lane] else { continue };
@@ -972,7 +959,6 @@ impl InstantRadiosity {
                     value[2][lane] = c.z;
                 }
             }
-            table.push(live, value);
         }
         // ---- shadow-ray culling: weak contributions traced with probability p, weighted 1/p --
         if self.shadow_cull > 0.0 {
@@ -1023,6 +1009,20 @@ impl InstantRadiosity {
     /// shadow ray is spent on it).
     #[inline]
     fn unoccluded_contribution(&self, scene: &Scene, vpl: &Vpl, y: &Receiver) -> Option<Vec3> {
+        // A uniform VPL at a diffuse receiver: the lanes' own function, so the same bits.
+        if let (Some(u), Some(albedo)) = (UniformVpl::of(vpl), y.diffuse) {
+            let (exists, c) = uniform_contribution(
+                &u,
+                y.p.to_array(),
+                y.ng.to_array(),
+                y.ns.to_array(),
+                y.side,
+                y.wo_local.z,
+                albedo.to_array(),
+                self.bound,
+            );
+            return exists.then(|| Vec3::from_array(c));
+        }
         let d = vpl.p - y.p;
         let d2 = d.length_squared();
         if !(d2 > 0.0) {
@@ -1361,7 +1361,8 @@ mod tests {
             }
             for vpl in &vpls {
                 let uniform = UniformVpl::of(vpl).unwrap();
-                let (mask, value) = uniform_contributions(&uniform, &lanes, ir.bound());
+                let (mut mask, mut value) = ([false; LANES], [[f32::NAN; LANES]; 3]);
+                uniform_contributions(&uniform, &lanes, ir.bound(), &mut mask, &mut value);
                 for (l, r) in scalar.iter().enumerate() {
                     let expected = ir.unoccluded_contribution(&scene, vpl, r);
                     let got = mask[l].then(|| Vec3::new(value[0][l], value[1][l], value[2][l]));
@@ -1385,7 +1386,19 @@ mod tests {
                     assert_eq!(slow.is_some(), expected.is_some());
                     assert_eq!(slowest.is_some(), expected.is_some());
                     if let (Some(a), Some(b)) = (slowest, expected) {
-                        assert!((a - b).abs().max_element() <= 1e-6 * b.max_element());
+                        // The two forms of G round differently: each cosine's dot product has
+                        // an absolute error of a few ε (|d| |n| = 1 after normalising), so a
+                        // relative error of a few ε / |cos| at grazing angles.
+                        let w = (vpl.p - r.p).as_dvec3().normalize();
+                        let cos_x = w.dot(vpl.frame.n.as_dvec3()).abs() as f32;
+                        let cos_y = w.dot(r.ns.as_dvec3()).abs() as f32;
+                        let relative = 8.0 * f32::EPSILON * (2.0 + 1.0 / cos_x + 1.0 / cos_y);
+                        assert!(
+                            (a - b).abs().max_element() <= relative * b.max_element(),
+                            "{a} against {b}: VPL at {}, receiver at {}",
+                            vpl.p,
+                            r.p
+                        );
                     }
                     compared += 1;
                     contributing += expected.is_some() as u32;

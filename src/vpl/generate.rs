@@ -1,7 +1,7 @@
 //! Tracing the light paths of one pass into VPLs.
 
 use super::walk::{sample_emitter_vertex, walk_light_path, LightVertex};
-use super::{Vpl, VplKind, VplPass};
+use super::{UniformVpl, Vpl, VplKind, VplPass};
 use crate::integrator::RayCounts;
 use crate::light::Light;
 use crate::material::LobeSplit;
@@ -101,8 +101,10 @@ pub fn generate_vpls(
     for s in 0..subsets as usize {
         subset_start[s + 1] += subset_start[s];
     }
+    let vpls: Vec<Vpl> = tagged.into_iter().map(|(_, v)| v).collect();
     VplPass {
-        vpls: tagged.into_iter().map(|(_, v)| v).collect(),
+        uniform: vpls.iter().map(UniformVpl::of).collect(),
+        vpls,
         subset_start,
         paths,
         caustics: None,

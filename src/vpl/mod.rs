@@ -116,11 +116,52 @@ pub struct Vpl {
     pub uniform: Option<Vec3>,
 }
 
+/// What the gather needs of a VPL that radiates uniformly over its lit side, in one cache line
+/// (64 bytes), computed once per pass ([`VplPass::uniform`]) instead of once per gather from the
+/// much larger [`Vpl`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UniformVpl {
+    /// Position x.
+    pub p: Vec3,
+    /// Shading normal (the cosine at x).
+    pub n: Vec3,
+    /// Geometric normal.
+    pub ng: Vec3,
+    /// α times what it radiates.
+    pub radiated: Vec3,
+    /// For a surface VPL, (ω_in · n_g, ω_in · n): the side its light arrived on; (1, 1) for an
+    /// area emitter.
+    pub arrived: (f32, f32),
+    /// A surface VPL (lights the side its light arrived on); false for an area emitter, which
+    /// lights the side of its normal.
+    pub surface: bool,
+}
+
+impl UniformVpl {
+    /// `vpl`'s, when it radiates uniformly.
+    pub fn of(vpl: &Vpl) -> Option<Self> {
+        let (arrived, surface) = match vpl.kind {
+            VplKind::Surface { wi, .. } => ((wi.dot(vpl.ng), wi.dot(vpl.frame.n)), true),
+            VplKind::Emitter { .. } => ((1.0, 1.0), false),
+        };
+        Some(UniformVpl {
+            p: vpl.p,
+            n: vpl.frame.n,
+            ng: vpl.ng,
+            radiated: vpl.uniform?,
+            arrived,
+            surface,
+        })
+    }
+}
+
 /// The VPLs of one pass, grouped into interleaved subsets, plus the pass's caustic splats.
 #[derive(Debug, Default)]
 pub struct VplPass {
     /// VPLs, grouped by subset: subset `s` holds the VPLs of light paths `j` with `j mod S = s`.
     pub vpls: Vec<Vpl>,
+    /// `UniformVpl::of` each of `vpls`, in the same order.
+    pub uniform: Vec<Option<UniformVpl>>,
     /// `subset_start[s]..subset_start[s + 1]` indexes subset `s` in `vpls`.
     pub subset_start: Vec<usize>,
     /// Light paths traced (N).
@@ -138,6 +179,14 @@ impl VplPass {
     pub fn subset(&self, s: usize) -> &[Vpl] {
         match (self.subset_start.get(s), self.subset_start.get(s + 1)) {
             (Some(&a), Some(&b)) => &self.vpls[a..b],
+            _ => &[],
+        }
+    }
+
+    /// The uniform views of subset `s`'s VPLs, in the order of [`VplPass::subset`].
+    pub fn subset_uniform(&self, s: usize) -> &[Option<UniformVpl>] {
+        match (self.subset_start.get(s), self.subset_start.get(s + 1)) {
+            (Some(&a), Some(&b)) if b <= self.uniform.len() => &self.uniform[a..b],
             _ => &[],
         }
     }
