@@ -174,11 +174,11 @@ pub fn samples_per_pass(settings: &RenderSettings) -> u32 {
 }
 
 /// Camera samples per pixel and light paths of a pass in a render bounded by time alone.
-pub const TIME_LIMITED_PASS: (u32, u32) = (2, 24);
+pub const TIME_LIMITED_PASS: (u32, u32) = (2, 48);
 
 /// The instant-radiosity settings a render uses: `settings.ir`, except that a render bounded by
 /// time alone (no pass count, no pass range) whose pass size was left to the defaults takes
-/// passes a quarter the default size, [`TIME_LIMITED_PASS`]: the same 12 light paths per camera
+/// passes a quarter the default size, [`TIME_LIMITED_PASS`]: the same 24 light paths per camera
 /// sample, so the same estimator per sample, in units small enough that a short budget is not
 /// lost to a pass that does not fit. Measured (docs/performance.md, Cornell box 256², Mitsuba
 /// 3 in the same run, with 4 paths per sample then): at 1 s the default passes fit once, in

@@ -305,14 +305,19 @@ fn shadow_ray_culling_traces_fewer_rays_and_keeps_the_mean() {
 /// shadow rays and the noise, never the mean. One emitter VPL per pass (so 7 of the 8 camera
 /// samples see none: only the pixel's whole pass is unbiased) against 64 (8 per sample), on the
 /// Cornell box and on the light next to a wall, where most of the direct light near the light is
-/// bounded away and comes back through residual rays.
+/// bounded away and comes back through residual rays. Without shadow-ray culling, so that the
+/// shadow rays count the emitter VPLs (culling decides against each receiver's VPL sum, which the
+/// emitter VPLs change: with 192 light paths, 64 weak emitter VPLs traced fewer rays than one).
 #[test]
 fn the_number_of_emitter_vpls_changes_the_noise_not_the_mean() {
     for name in ["cornell-box", "stiff/light-near-wall"] {
         let (few, many) = same_mean_with(
             &format!("{name}: 1 vs 64 emitter VPLs"),
             &scene_named(name),
-            |s, many| s.ir.direct_vpls = Some(if many { 64 } else { 1 }),
+            |s, many| {
+                s.ir.shadow_cull = Some(0.0);
+                s.ir.direct_vpls = Some(if many { 64 } else { 1 });
+            },
         );
         assert!(few < many, "{name}: {few} vs {many} shadow rays");
     }

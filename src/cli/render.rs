@@ -56,10 +56,10 @@ pub struct RenderArgs {
     #[arg(long)]
     pub integrator: Option<String>,
     /// Instant radiosity: the bound b on the geometric term, in 1/length² of the scene's units
-    /// ("inf" for none) [default: (5 / bounding-box diagonal)²].
+    /// ("inf" for none) [default: (10 / bounding-box diagonal)²].
     #[arg(long, value_name = "B")]
     pub bound: Option<f32>,
-    /// Instant radiosity: light paths per pass [default: 96].
+    /// Instant radiosity: light paths per pass [default: 192].
     #[arg(long, value_name = "N")]
     pub vpl_paths: Option<u32>,
     /// Instant radiosity: camera samples per pixel per pass, each with its own interleaved VPL subset.

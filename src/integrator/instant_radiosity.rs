@@ -6,8 +6,10 @@
 //!   L(y→z) = L_e(y→z) + Σ_j L_j(x_j→y) f_r(x_j, y, z) V(x_j, y) min{G(x_j, y), b}      (VPL sum)
 //!          + ∫ L(h(y,ω)→y) f_r(ω, y, z) · max{G(h, y) − b, 0} / G(h, y) · |cos θ_y| dω   (residual)
 //!
-//! with G(x, y) = |cos θ_x| |cos θ_y| / ‖x − y‖² (shading normals, the same `geometric_term` for
-//! the bound and the residual weight, so min{G,b} + max{G−b,0} = G exactly). The residual
+//! with G(x, y) = |cos θ_x| |cos θ_y| / ‖x − y‖² (shading normals; min{G,b} + max{G−b,0} = G
+//! for every G, so the two parts add up to the unbounded term; `geometric_term` computes G for
+//! the residual weight and general VPLs, `gather::uniform_contribution` the same G without a
+//! square root for the common uniform VPL, equal up to rounding). The residual
 //! integral (Kollig & Keller, "Illumination in the Presence of Weak Singularities") is estimated by
 //! `residual_rays`: one direction ω ~ f_r |cos| / p from y, and L at the hit h by the *same*
 //! estimator recursively (L_e(h→y) + VPL sum at h + its own residual), ended by Russian roulette,
@@ -29,22 +31,25 @@
 //!   passes moves from 0.00478 to 0.00483; at 48 paths, 4, 8 and 16 emitter VPLs per pass give
 //!   0.00411, 0.00392 and 0.00388: the direct light is a small part of the noise. (Both before
 //!   the light paths' emission direction moved to dimensions 0, 1.)
-//! - **Twelve light paths per camera sample, the weak VPLs culled** (N = 96, S = 8, t = 0.05):
+//! - **24 light paths per camera sample, the weak VPLs culled** (N = 192, S = 8, t = 0.05):
 //!   every VPL's unoccluded term is cheap (8 lanes at once), its shadow rays are not, so the
-//!   gather evaluates twice the VPLs of the earlier default (6 per sample, no culling) and
+//!   gather evaluates four times the VPLs of the earlier default (6 per sample, no culling) and
 //!   traces a weak one in proportion to what it gives the octet (`ContributionTable::cull`).
-//!   Measured (docs/performance.md, "Fifth round"): seed variance at equal passes 0.746× on the
-//!   Cornell box at 256² for 1.082× the instructions (8 948.3 M → 9 681.4 M, 2 passes), and
-//!   0.97–1.05× the MSE × instructions on light-near-wall, caustics-glass, light-through-glass,
-//!   caustics-mirror, cornell-specular and cornell-glossy, where caustics, chains or glossy VPLs
-//!   (computed a lane at a time) hold the error or the time. 192 paths lower the Cornell box's variance further (0.54×) but cost 13 % more on
-//!   the mirror-and-glass box.
-//! - **The automatic bound** b = (5 / D)², D the scene's bounding-box diagonal: residual rays are
-//!   at most D/5 long. G scales as 1/length², so b scales with the scene, and a scaled scene
-//!   renders the same image (tested). The factor was chosen by equal-time error on the Cornell
-//!   box at 256², 8 s (RMSE against a 6210-spp path-traced reference): (10/D)² 3.9e-3,
-//!   (5/D)² 3.4e-3, (3.3/D)² 3.6e-3, (2.5/D)² 6.4e-3, (20/D)² 5.1e-3 — smaller b moves more of
-//!   the estimate from VPL splotches to path-traced residual rays, until those dominate.
+//!   More VPLs per pass only paid once the bound was raised with them (below); 96 paths with
+//!   (5/D)² had been the default before (docs/performance.md, "Fifth round" and "Sixth round").
+//! - **The automatic bound** b = (10 / D)², D the scene's bounding-box diagonal: residual rays
+//!   are at most D/10 long. G scales as 1/length², so b scales with the scene, and a scaled scene
+//!   renders the same image (tested). A larger b moves part of the estimate from path-traced
+//!   residual rays (the fireflies of the mirror scenes, the sparse bright pixels along the
+//!   Cornell box's edges) to the VPL sum, whose splotches more VPLs per pass keep down. Measured
+//!   together with N (docs/performance.md, "Sixth round": seed variance at equal passes times
+//!   callgrind instructions, relative to 96 paths and (5/D)²): 192 paths and (10/D)² give 0.80
+//!   on the Cornell box, 0.70 with the light next to a wall, 0.83–0.84 on the two mirror scenes,
+//!   1.04–1.09 on the two glass scenes, where the VPL set does not hold the error. (10/D)² with
+//!   96 paths loses on the diffuse scenes (1.09–1.17); 384 paths (and 32 emitter VPLs) win more
+//!   on them (0.52–0.79) and lose 1.41 on caustics-glass; more emitter VPLs or another culling
+//!   threshold (0.03, 0.08) do not pay. (At 48 paths, b = (5/D)² had the least equal-time error on
+//!   the Cornell box, 3.4e-3 against 3.9e-3 for (10/D)².)
 //! - **Left out where the scene does not need it**: no residual rays when b = ∞, no caustic
 //!   splatting without specular materials, no shadow ray for a VPL whose contribution is exactly
 //!   zero (back-facing, behind the light, outside a spot cone).
@@ -52,13 +57,13 @@
 //! # Parameters
 //! | name        | meaning                                              | default          |
 //! |-------------|------------------------------------------------------|------------------|
-//! | `bound`     | b, in 1/length² of the scene's units                 | (5/D)²           |
-//! | `vpl_paths` | light paths per pass (N)                             | 96               |
+//! | `bound`     | b, in 1/length² of the scene's units                 | (10/D)²          |
+//! | `vpl_paths` | light paths per pass (N)                             | 192              |
 //! | `direct_vpls` | emitter VPLs per pass (N_e), the direct light      | S                |
 //! | `subsets`   | camera samples per pixel per pass = VPL subsets (S)  | 8                |
 //! | `shadow_cull` | culling threshold T relative to each receiver's VPL sum, decided per VPL of the octet (`ContributionTable::cull`) | 0.05 |
 //!
-//! A render bounded by time alone takes passes of S = 2, N = 24 (`crate::render::ir_settings`).
+//! A render bounded by time alone takes passes of S = 2, N = 48 (`crate::render::ir_settings`).
 
 use super::gather::{
     lane_mask, set_bits, uniform_contribution, uniform_contributions, ContributionTable,
@@ -83,8 +88,8 @@ use glam::Vec3;
 pub const SAFETY_DEPTH: u32 = 1024;
 /// Default caustic light paths per pass, per pixel of the film (M = this × width × height).
 pub const DEFAULT_CAUSTIC_PATHS_PER_PIXEL: f32 = 1.0;
-/// Default light paths per pass: 12 per camera sample (see the module doc's decisions).
-pub const DEFAULT_VPL_PATHS: u32 = 96;
+/// Default light paths per pass: 24 per camera sample (see the module doc's decisions).
+pub const DEFAULT_VPL_PATHS: u32 = 192;
 /// Default camera samples per pixel per pass (= VPL subsets).
 pub const DEFAULT_SUBSETS: u32 = 8;
 /// Default shadow-ray culling threshold, relative to each receiver's unoccluded VPL sum.
@@ -130,10 +135,11 @@ pub fn residual_range(cos_y: f32, b: f32) -> f32 {
     (cos_y.abs() / b).sqrt()
 }
 
-/// The automatic bound for a scene of bounding-box diagonal `diagonal`: b = (5 / D)².
+/// The automatic bound for a scene of bounding-box diagonal `diagonal`: b = (10 / D)², so
+/// residual rays are at most D/10 long (see the module doc's decisions for the measurements).
 pub fn automatic_bound(diagonal: f32) -> f32 {
     let d = diagonal.max(f32::MIN_POSITIVE);
-    (5.0 / d) * (5.0 / d)
+    (10.0 / d) * (10.0 / d)
 }
 
 /// Instant radiosity (see the module documentation).
@@ -418,7 +424,7 @@ impl InstantRadiosity {
                 "b = {:.4e}{}",
                 self.bound,
                 if self.automatic {
-                    " (auto: (5/diagonal)^2)"
+                    " (auto: (10/diagonal)^2)"
                 } else {
                     ""
                 }
@@ -1157,7 +1163,7 @@ mod tests {
     fn automatic_bound_scales_as_inverse_length_squared() {
         let b = automatic_bound(1000.0);
         assert!((automatic_bound(1.0) / b - 1e6).abs() < 1.0);
-        assert_eq!(residual_range(1.0, b), 200.0);
+        assert_eq!(residual_range(1.0, b), 100.0);
     }
 
     fn cornell(bounding: Bounding, bound: Option<f32>) -> (Scene, InstantRadiosity) {
