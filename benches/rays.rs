@@ -19,7 +19,9 @@
 //! that sit in cache: with 30 MB sets the bench measured memory streaming instead.
 //!
 //! Each set is traced single-ray ([`Accel::intersect`]/[`Accel::occluded`]) and as batches
-//! (packets of 8 inside) on rayon pools of 1 and 2 threads, in tasks of 4096 rays. The raw-C
+//! (packets of 8 inside) on rayon pools of 1 and 2 threads, in tasks of 4096 rays: the gather
+//! sets' batches as `ir` traces them, segments pushed into [`SegmentPackets`] and answered by
+//! [`Accel::occlude_segments`]; the other sets' through `intersect_batch`/`occluded_batch`. The raw-C
 //! baseline ([`radiant::embree::baseline`], `ffi/embree_bench.c`) traces the same committed scene
 //! with the same rays, repeats and task size through `rtcIntersect1`/`rtcOccluded1`/
 //! `rtcIntersect8`/`rtcOccluded8` directly, FTZ/DAZ set once per thread, timed inside C; both
@@ -34,7 +36,9 @@ use std::time::Instant;
 use glam::{Vec2, Vec3};
 use radiant::camera::{Camera, CameraDesc};
 use radiant::embree::baseline::{RawQuery, RawRays};
-use radiant::embree::{Accel, BuildOptions, BuildQuality, Device, Hit, SceneBuilder};
+use radiant::embree::{
+    Accel, BuildOptions, BuildQuality, Device, Hit, SceneBuilder, SegmentPackets,
+};
 use radiant::geometry::{Frame, Ray};
 use radiant::sampling::warp::{square_to_cosine_hemisphere, square_to_uniform_triangle};
 use radiant::sampling::{Distribution1D, Sampler, SamplerKind};
@@ -165,6 +169,9 @@ fn cornell_box() -> (Mesh, CameraDesc) {
 /// as a renderer's per-tile batches do, so the bench measures tracing, not memory streaming.
 struct RaySet {
     rays: Vec<Ray>,
+    /// The (origin, end) of each ray, for shadow sets the renderer traces as segments (`ir`'s
+    /// gather: [`SegmentPackets`]); empty otherwise.
+    segments: Vec<(Vec3, Vec3)>,
     repeat: usize,
 }
 
@@ -172,7 +179,21 @@ impl RaySet {
     /// `rays` repeated to about `per_run` rays per run.
     fn new(rays: Vec<Ray>, per_run: usize) -> Self {
         let repeat = per_run.div_ceil(rays.len().max(1));
-        RaySet { rays, repeat }
+        RaySet {
+            rays,
+            segments: Vec::new(),
+            repeat,
+        }
+    }
+
+    /// Shadow segments, traced in batches as `ir`'s gather traces them; their rays are
+    /// `Ray::segment` of the same ends, so the raw-C baseline traces the identical rays.
+    fn segments(segments: Vec<(Vec3, Vec3)>, per_run: usize) -> Self {
+        let rays = segments.iter().map(|&(o, e)| Ray::segment(o, e)).collect();
+        RaySet {
+            segments,
+            ..RaySet::new(rays, per_run)
+        }
     }
     fn len(&self) -> usize {
         self.rays.len() * self.repeat
@@ -254,12 +275,12 @@ fn ray_sets(
         .filter(|(i, _)| (*i as u32 % side) % 2 == 0 && (*i as u32 / side) % 2 == 0)
         .filter_map(|(_, r)| accel.intersect(r).map(|h| (r.at(h.t), h.ng, r.dir)))
         .collect();
-    let gather: Vec<Ray> = vpls
+    let gather: Vec<(Vec3, Vec3)> = vpls
         .iter()
         .flat_map(|&(q, nq)| {
             gather_hits
                 .iter()
-                .map(move |&(p, ng, _)| Ray::shadow(p, ng, q, Some(nq)))
+                .map(move |&(p, ng, _)| Ray::shadow_ends(p, ng, q, Some(nq)))
         })
         .collect();
     // The renderer's own gather patterns: octets of 8 neighbouring pixels of a row (every 8th
@@ -279,8 +300,9 @@ fn ray_sets(
             surface_point(mesh, &areas, u.next_1d(), u.next_2d())
         })
         .collect();
-    let pair = |&(p, ng): &(Vec3, Vec3), &(q, nq): &(Vec3, Vec3)| Ray::shadow(p, ng, q, Some(nq));
-    let octets_vpl_major: Vec<Ray> = octet_hits
+    let pair =
+        |&(p, ng): &(Vec3, Vec3), &(q, nq): &(Vec3, Vec3)| Ray::shadow_ends(p, ng, q, Some(nq));
+    let octets_vpl_major: Vec<(Vec3, Vec3)> = octet_hits
         .chunks(8)
         .flat_map(|octet| {
             octet_vpls
@@ -288,7 +310,7 @@ fn ray_sets(
                 .flat_map(move |v| octet.iter().map(move |h| pair(h, v)))
         })
         .collect();
-    let receiver_major: Vec<Ray> = octet_hits
+    let receiver_major: Vec<(Vec3, Vec3)> = octet_hits
         .iter()
         .flat_map(|h| octet_vpls.iter().map(move |v| pair(h, v)))
         .collect();
@@ -296,9 +318,9 @@ fn ray_sets(
         camera: RaySet::new(camera, per_run),
         diffuse: RaySet::new(diffuse, per_run),
         shadow_pairs: RaySet::new(shadow_pairs, per_run),
-        gather: RaySet::new(gather, per_run),
-        octets_vpl_major: RaySet::new(octets_vpl_major, per_run),
-        receiver_major: RaySet::new(receiver_major, per_run),
+        gather: RaySet::segments(gather, per_run),
+        octets_vpl_major: RaySet::segments(octets_vpl_major, per_run),
+        receiver_major: RaySet::segments(receiver_major, per_run),
     }
 }
 
@@ -326,10 +348,11 @@ fn trace(pool: &rayon::ThreadPool, accel: &Accel, rays: &RaySet, q: Query, mode:
     thread_local! {
         // One output buffer per worker thread, allocated once: a buffer per rayon job would put
         // malloc (above 128 KiB, mmap and page faults) into the measurement.
-        static BUFFERS: RefCell<(Vec<Option<Hit>>, Vec<bool>)> =
-            RefCell::new((vec![None; TASK_RAYS], vec![false; TASK_RAYS]));
+        static BUFFERS: RefCell<(Vec<Option<Hit>>, Vec<bool>, SegmentPackets)> =
+            RefCell::new((vec![None; TASK_RAYS], vec![false; TASK_RAYS], Default::default()));
     }
     let chunks: Vec<&[Ray]> = rays.rays.chunks(TASK_RAYS).collect();
+    let segment_chunks: Vec<&[(Vec3, Vec3)]> = rays.segments.chunks(TASK_RAYS).collect();
     // All repeats in one parallel loop over (repeat, chunk) tasks, as the raw-C baseline hands
     // them out: no join between repeats where one thread would wait for the other.
     pool.install(|| {
@@ -337,7 +360,7 @@ fn trace(pool: &rayon::ThreadPool, accel: &Accel, rays: &RaySet, q: Query, mode:
             .into_par_iter()
             .map(|task| {
                 let chunk = chunks[task % chunks.len()];
-                BUFFERS.with_borrow_mut(|(hits, occ)| match (q, mode) {
+                BUFFERS.with_borrow_mut(|(hits, occ, packets)| match (q, mode) {
                     (Query::Intersect, Mode::Single) => chunk
                         .iter()
                         .filter(|r| accel.intersect(r).is_some())
@@ -349,6 +372,15 @@ fn trace(pool: &rayon::ThreadPool, accel: &Accel, rays: &RaySet, q: Query, mode:
                         let hits = &mut hits[..chunk.len()];
                         accel.intersect_batch(chunk, hits);
                         hits.iter().filter(|h| h.is_some()).count()
+                    }
+                    // `ir`'s gather: segments pushed straight into packets, one call.
+                    (Query::Occluded, Mode::Batch) if !segment_chunks.is_empty() => {
+                        packets.clear();
+                        for &(origin, end) in segment_chunks[task % segment_chunks.len()] {
+                            packets.push(origin, end);
+                        }
+                        accel.occlude_segments(packets);
+                        (0..packets.len()).filter(|&i| packets.occluded(i)).count()
                     }
                     (Query::Occluded, Mode::Batch) => {
                         let occ = &mut occ[..chunk.len()];

@@ -72,12 +72,20 @@ impl Ray {
     /// other's side, and the segment stops just short of the offset target.
     #[inline(always)]
     pub fn shadow(p: Vec3, ng: Vec3, target: Vec3, ng_target: Option<Vec3>) -> Self {
+        let (origin, end) = Ray::shadow_ends(p, ng, target, ng_target);
+        Ray::segment(origin, end)
+    }
+
+    /// The two offset ends of [`Ray::shadow`], for a caller that hands segments to
+    /// [`crate::embree::SegmentPackets`].
+    #[inline(always)]
+    pub fn shadow_ends(p: Vec3, ng: Vec3, target: Vec3, ng_target: Option<Vec3>) -> (Vec3, Vec3) {
         let origin = offset_ray_origin(p, ng, target - p);
         let end = match ng_target {
             Some(n) => offset_ray_origin(target, n, p - target),
             None => target,
         };
-        Ray::segment(origin, end)
+        (origin, end)
     }
 
     /// Shadow segment between two points that are already offset off their surfaces (see
