@@ -521,6 +521,10 @@ def main(argv=None):
     p.add_argument("--radiant", type=Path, default=ROOT / "target" / "release" / "radiant")
     p.add_argument("--radiant-args", default="", metavar="FLAGS",
                    help='extra flags for every radiant render, e.g. --radiant-args="--bound inf"')
+    p.add_argument("--radiant-seed", type=int, default=0, metavar="SEED",
+                   help="seed of radiant's timed renders [default: 0]; instant radiosity's error "
+                        "at a few passes is one VPL sequence's, so compare short budgets over "
+                        "several seeds")
     args = p.parse_args(argv)
     if any(not b > 0 for b in args.budget or []):
         p.error("--budget must be a positive number of seconds")
@@ -610,7 +614,7 @@ def main(argv=None):
                 log(f"{scene.name}: {budget:g} s, radiant {method}")
                 out = work / f"radiant-{method.replace(':', '-')}-{budget:g}s.exr"
                 rows.append(radiant_render(args.radiant, toml, method, (w, h), args.threads, out,
-                                           budget=budget))
+                                           budget=budget, seed=args.radiant_seed))
             for r in rows:
                 r["rmse_all"], r["raw_all"], r["rmse_all_own"] = rmse(r["image"], ref, keep_all)
                 r["rmse_ne"], r["raw_ne"], r["rmse_ne_own"] = rmse(r["image"], ref, keep_ne)
