@@ -45,7 +45,8 @@
 //!   together with N (docs/performance.md, "Sixth round": seed variance at equal passes times
 //!   callgrind instructions, relative to 96 paths and (5/D)²): 192 paths and (10/D)² give 0.80
 //!   on the Cornell box, 0.70 with the light next to a wall, 0.83–0.84 on the two mirror scenes,
-//!   1.04–1.09 on the two glass scenes, where the VPL set does not hold the error. (10/D)² with
+//!   1.04–1.09 on the two glass scenes, where the VPL set does not hold the error, and 1.05 on
+//!   cornell-glossy, whose glossy VPLs are computed a lane at a time. (10/D)² with
 //!   96 paths loses on the diffuse scenes (1.09–1.17); 384 paths (and 32 emitter VPLs) win more
 //!   on them (0.52–0.79) and lose 1.41 on caustics-glass; more emitter VPLs or another culling
 //!   threshold (0.03, 0.08) do not pay. (At 48 paths, b = (5/D)² had the least equal-time error on
