@@ -21,13 +21,13 @@
 //! Each set is traced single-ray ([`Accel::intersect`]/[`Accel::occluded`]) and as batches
 //! (packets of 8 inside) on rayon pools of 1 and 2 threads, in tasks of 4096 rays: the gather
 //! sets' batches as `ir` traces them, segments pushed into [`SegmentPackets`] and answered by
-//! [`Accel::occlude_segments`]; the other sets' through `intersect_batch`/`occluded_batch`. The raw-C
-//! baseline ([`radiant::embree::baseline`], `ffi/embree_bench.c`) traces the same committed scene
-//! with the same rays, repeats and task size through `rtcIntersect1`/`rtcOccluded1`/
-//! `rtcIntersect8`/`rtcOccluded8` directly, FTZ/DAZ set once per thread, timed inside C; both
-//! must count the same hits. Wrapper and C runs alternate (ABBA); the table shows medians and
-//! the median of the per-pair ratios, by wall time and by CPU time (the machine is shared: CPU
-//! time counts only the time our threads ran). Then robust mode and build quality are compared.
+//! [`Accel::occlude_segments`]; the other sets' through `intersect_batch`/`occluded_batch`. The
+//! raw-C baseline ([`radiant::embree::baseline`], `ffi/embree_bench.c`) traces the same
+//! committed scene with the same rays, repeats and task size through `rtcIntersect1`/
+//! `rtcOccluded1`/`rtcIntersect8`/`rtcOccluded8` directly, FTZ/DAZ set once per thread, timed
+//! inside C; both must count the same hits. Wrapper and C runs alternate (ABBA); the table shows
+//! medians and the median of the per-pair ratios, by wall time and by CPU time (the machine is
+//! shared: CPU time counts only the time our threads ran). Then robust mode and build quality are compared.
 //! Arguments (after `--`) pick sections: `cornell`, `big`, `robust`, `build` (default: all).
 
 use std::cell::RefCell;

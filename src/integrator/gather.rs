@@ -70,8 +70,9 @@ impl ReceiverLanes {
 ///
 /// With d = x − y, a cosine is d·n / ‖d‖, so G = (|d·n_x| / ‖d‖²)(|d·n_y| / ‖d‖²): one
 /// division and no square root, and the side tests take the signs of d's dot products. ‖d‖² is
-/// held at the smallest normal float or above, so each factor stays finite (at most 1/‖d‖) and
-/// a grazing cosine of exactly 0 gives G = 0, never 0 · ∞. The one definition serves the lanes
+/// held at the smallest normal float or above, so each factor stays finite (at most 1/‖d‖, or
+/// ‖d‖ / `f32::MIN_POSITIVE` below that) and a grazing cosine of exactly 0 gives G = 0, never
+/// 0 · ∞. The one definition serves the lanes
 /// and the scalar path, so both give the same bits.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
@@ -124,8 +125,7 @@ pub(super) fn uniform_contribution(
 
 /// [`uniform_contribution`] of `vpl` at the active lanes of `r`, bound `b`, into one row of
 /// the table: `live[l]` when lane l's contribution exists and is worth a shadow ray, `value`
-/// its c (written in place: a row is 104 bytes, and moving it through return values cost more
-/// than computing it).
+/// its c (written in place, rather than a 104-byte row returned and copied into the table).
 #[inline(always)]
 pub(super) fn uniform_contributions(
     vpl: &UniformVpl,
@@ -134,7 +134,9 @@ pub(super) fn uniform_contributions(
     live: &mut [bool; 8],
     value: &mut [[f32; 8]; 3],
 ) {
-    // A copy, so the compiler sees the VPL fixed while the row is written.
+    // A copy, so the compiler sees the VPL fixed while the row is written. Without it and the
+    // branch-free lit-side select, this loop ran a lane at a time (callgrind, Cornell box 64²,
+    // 8 passes, 96 paths: 3 488.4 M instructions against 2 661.9 M; docs/performance.md).
     let vpl = *vpl;
     for l in 0..8 {
         let lane = |a: &[[f32; 8]; 3]| [a[0][l], a[1][l], a[2][l]];

@@ -943,11 +943,11 @@ impl InstantRadiosity {
                 }
             }
         }
+        // A VPL without a uniform view (a pass built without them) takes the general path.
         let uniform = pass.subset_uniform(subset);
-        debug_assert_eq!(uniform.len(), vpls.len(), "a uniform view per VPL");
-        let rows = vpls.iter().zip(uniform);
-        for ((vpl, uniform), (live, value)) in rows.zip(table.rows(vpls.len())) {
-            let one_by_one = match uniform.as_ref().filter(|u| contributes(u.radiated)) {
+        for (j, (vpl, (live, value))) in vpls.iter().zip(table.rows(vpls.len())).enumerate() {
+            let uniform = uniform.get(j).and_then(Option::as_ref);
+            let one_by_one = match uniform.filter(|u| contributes(u.radiated)) {
                 Some(u) => {
                     uniform_contributions(u, &lanes, self.bound, live, value);
                     scalar
@@ -1016,19 +1016,23 @@ impl InstantRadiosity {
     /// shadow ray is spent on it).
     #[inline]
     fn unoccluded_contribution(&self, scene: &Scene, vpl: &Vpl, y: &Receiver) -> Option<Vec3> {
-        // A uniform VPL at a diffuse receiver: the lanes' own function, so the same bits.
-        if let (Some(u), Some(albedo)) = (UniformVpl::of(vpl), y.diffuse) {
-            let (exists, c) = uniform_contribution(
-                &u,
-                y.p.to_array(),
-                y.ng.to_array(),
-                y.ns.to_array(),
-                y.side,
-                y.wo_local.z,
-                albedo.to_array(),
-                self.bound,
-            );
-            return exists.then(|| Vec3::from_array(c));
+        // A uniform VPL at a diffuse receiver: the lanes' own function, so the same bits. (The
+        // receiver is tested first: the glossy receivers that take this path for every VPL
+        // need no uniform view.)
+        if let Some(albedo) = y.diffuse {
+            if let Some(u) = UniformVpl::of(vpl) {
+                let (exists, c) = uniform_contribution(
+                    &u,
+                    y.p.to_array(),
+                    y.ng.to_array(),
+                    y.ns.to_array(),
+                    y.side,
+                    y.wo_local.z,
+                    albedo.to_array(),
+                    self.bound,
+                );
+                return exists.then(|| Vec3::from_array(c));
+            }
         }
         let d = vpl.p - y.p;
         let d2 = d.length_squared();
@@ -1416,6 +1420,42 @@ mod tests {
             compared > 10_000 && contributing > 1000,
             "{compared} pairs, {contributing} contributing"
         );
+    }
+
+    #[test]
+    fn a_pass_without_uniform_views_gathers_the_same_light_by_the_general_path() {
+        // The views are a cache: without them every VPL goes through `unoccluded_contribution`
+        // one lane at a time, whose G rounds differently (a few ulps), nothing else.
+        let (scene, ir) = cornell(Bounding::Compensated, None);
+        let sampler = Sampler::new(crate::sampling::SamplerKind::Sobol, 3, (8, 8));
+        let camera = Camera::new(scene.camera(), 8, 8).unwrap();
+        let with_views = ir.prepare_pass(&scene, &sampler, &camera, 0);
+        let mut without = ir.prepare_pass(&scene, &sampler, &camera, 0);
+        without.uniform.clear();
+        let mut compared = 0;
+        for i in 0..64u32 {
+            let (x, y) = (i % 8, i / 8);
+            let ray = camera.generate_ray(glam::Vec2::new(x as f32 + 0.5, y as f32 + 0.5));
+            let subset = (i % 8) as usize;
+            let radiance = |pass: &VplPass| {
+                let mut stream = sampler.pixel_sample(x, y, 0);
+                ir.radiance(
+                    &scene,
+                    pass,
+                    subset,
+                    ray,
+                    &mut stream,
+                    &mut RayCounts::default(),
+                )
+            };
+            let (a, b) = (radiance(&with_views), radiance(&without));
+            assert!(
+                (a - b).abs().max_element() <= 1e-4 * a.max_element(),
+                "pixel ({x}, {y}): {a} with the views, {b} without"
+            );
+            compared += (a.max_element() > 0.0) as u32;
+        }
+        assert!(compared > 50, "{compared} lit pixels");
     }
 
     #[test]

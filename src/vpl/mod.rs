@@ -116,9 +116,9 @@ pub struct Vpl {
     pub uniform: Option<Vec3>,
 }
 
-/// What the gather needs of a VPL that radiates uniformly over its lit side, in one cache line
-/// (64 bytes), computed once per pass ([`VplPass::uniform`]) instead of once per gather from the
-/// much larger [`Vpl`].
+/// What the gather needs of a VPL that radiates uniformly over its lit side, in 60 bytes (the
+/// [`Vpl`] it comes from holds a whole BSDF), computed once per pass ([`VplPass::uniform`])
+/// instead of once per gather.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct UniformVpl {
     /// Position x.
@@ -136,6 +136,8 @@ pub struct UniformVpl {
     /// lights the side of its normal.
     pub surface: bool,
 }
+
+const _: () = assert!(std::mem::size_of::<Option<UniformVpl>>() == 60);
 
 impl UniformVpl {
     /// `vpl`'s, when it radiates uniformly.
@@ -160,7 +162,8 @@ impl UniformVpl {
 pub struct VplPass {
     /// VPLs, grouped by subset: subset `s` holds the VPLs of light paths `j` with `j mod S = s`.
     pub vpls: Vec<Vpl>,
-    /// `UniformVpl::of` each of `vpls`, in the same order.
+    /// `UniformVpl::of` each of `vpls`, in the same order (a pass built without them gathers
+    /// every VPL by the general path: slower, the same estimate).
     pub uniform: Vec<Option<UniformVpl>>,
     /// `subset_start[s]..subset_start[s + 1]` indexes subset `s` in `vpls`.
     pub subset_start: Vec<usize>,
@@ -183,7 +186,8 @@ impl VplPass {
         }
     }
 
-    /// The uniform views of subset `s`'s VPLs, in the order of [`VplPass::subset`].
+    /// The uniform views of subset `s`'s VPLs, in the order of [`VplPass::subset`]; empty when
+    /// the pass has none.
     pub fn subset_uniform(&self, s: usize) -> &[Option<UniformVpl>] {
         match (self.subset_start.get(s), self.subset_start.get(s + 1)) {
             (Some(&a), Some(&b)) if b <= self.uniform.len() => &self.uniform[a..b],
