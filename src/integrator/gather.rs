@@ -197,6 +197,11 @@ pub(super) struct ContributionTable {
     pub live: Vec<[bool; 8]>,
     /// By row and lane: the luminance of c (culling's scratch).
     luminance: Vec<[f32; 8]>,
+    /// The rows whose shadow rays are traced, in row order, with their live lanes as bits
+    /// ([`ContributionTable::select_all`] or [`ContributionTable::cull`]): the loops that build
+    /// and read the segments visit these alone, not every row (with culling most rows have
+    /// none).
+    traced: Vec<(u32, u8)>,
 }
 
 impl ContributionTable {
@@ -222,6 +227,25 @@ impl ContributionTable {
         Vec3::new(v[0][l], v[1][l], v[2][l])
     }
 
+    /// The rows to trace and their live lanes as bits, in row order, as the last
+    /// [`ContributionTable::select_all`] or [`ContributionTable::cull`] chose them.
+    #[inline(always)]
+    pub fn traced(&self) -> impl Iterator<Item = (usize, u8)> + '_ {
+        self.traced.iter().map(|&(j, m)| (j as usize, m))
+    }
+
+    /// Every row with a live term is traced (no culling).
+    #[inline(always)]
+    pub fn select_all(&mut self) {
+        self.traced.clear();
+        for (j, live) in self.live.iter().enumerate() {
+            let m = lane_mask(live);
+            if m != 0 {
+                self.traced.push((j as u32, m));
+            }
+        }
+    }
+
     /// Shadow-ray culling, unbiased, a row at a time. With Y_jl the luminance of row j's term
     /// at lane l and C_l = Σ_j Y_jl that lane's VPL sum, a row whose live terms are all weak
     /// (0 < Y_jl < t·C_l) keeps them with probability p_j = max_l Y_jl / (t·C_l), all lanes
@@ -243,6 +267,10 @@ impl ContributionTable {
         // an iterator adapter's `fold` can stay out of line, outside the AVX2 code, and a
         // short-circuit `&&` is a branch per lane. Each row's luminance is computed once.
         self.luminance.clear();
+        // Written by index, then cut to length: a `push` in the decision loop kept the
+        // compiler from running its lane loops 8 wide.
+        self.traced.resize(self.live.len(), (0, 0));
+        let mut traced = 0;
         let mut threshold = [0.0f32; 8];
         for (live, value) in self.live.iter().zip(&self.value) {
             // A select, not a product: a lane without a contribution may hold a NaN. Its
@@ -266,23 +294,40 @@ impl ContributionTable {
         // 1/(t·C_l): finite wherever a term is weak (0 < Y < t·C_l).
         let inverse: [f32; 8] = std::array::from_fn(|l| 1.0 / threshold[l]);
         let mut k = 0u32;
-        for ((live, value), y) in self
+        for (j, ((live, value), y)) in self
             .live
             .iter_mut()
             .zip(&mut self.value)
             .zip(&self.luminance)
+            .enumerate()
         {
-            let mut weak = 0u8;
-            for l in 0..8 {
-                weak |= (((y[l] > 0.0) & (y[l] < threshold[l])) as u8) << l;
-            }
+            // q_l = Y/(t·C_l) at a live lane with Y > 0 (∞ where C_l is 0 or not finite), ∞ at
+            // a live lane whose Y is not a positive number, 0 at a lane without a term: the row
+            // is weak exactly when every q is below 1, and then p is the largest. (Selects over
+            // the 8 lanes, so the row runs 8 wide; a bit per lane in a loop ran a lane at a
+            // time.)
+            let q: [f32; 8] = std::array::from_fn(|l| {
+                let q = if y[l] > 0.0 {
+                    y[l] * inverse[l]
+                } else {
+                    f32::INFINITY
+                };
+                if live[l] {
+                    q
+                } else {
+                    0.0
+                }
+            });
             let live_bits = lane_mask(live);
-            if live_bits & !weak != 0 || live_bits == 0 {
-                continue; // a strong term, or nothing to trace
+            if live_bits == 0 {
+                continue; // nothing to trace
             }
-            // Every live term is weak, so its q = Y/(t·C_l) is a number in (0, 1); the other
-            // lanes give 0 or 0·∞ = NaN, which `f32::max` passes over.
-            let p = max8(std::array::from_fn(|l| y[l] * inverse[l]));
+            let p = max8(q);
+            if !(p < 1.0) {
+                self.traced[traced] = (j as u32, live_bits); // a strong term
+                traced += 1;
+                continue;
+            }
             let u_k = (u + k as f32 * GOLDEN).fract();
             k += 1;
             if u_k < p {
@@ -292,9 +337,12 @@ impl ContributionTable {
                         *c *= scale;
                     }
                 }
+                self.traced[traced] = (j as u32, live_bits);
+                traced += 1;
             } else {
                 *live = [false; 8];
             }
         }
+        self.traced.truncate(traced);
     }
 }

@@ -67,8 +67,7 @@
 //! A render bounded by time alone takes passes of S = 2, N = 48 (`crate::render::ir_settings`).
 
 use super::gather::{
-    lane_mask, set_bits, uniform_contribution, uniform_contributions, ContributionTable,
-    ReceiverLanes,
+    set_bits, uniform_contribution, uniform_contributions, ContributionTable, ReceiverLanes,
 };
 use super::{contributes, IrSettings, RayCounts};
 use crate::camera::Camera;
@@ -970,20 +969,23 @@ impl InstantRadiosity {
         // ---- shadow-ray culling: weak contributions traced with probability p, weighted 1/p --
         if self.shadow_cull > 0.0 {
             table.cull(self.shadow_cull, cull_number);
+        } else {
+            table.select_all();
         }
-        // ---- visibility: the live entries' segments, row by row, straight into packets -------
+        // ---- visibility: the traced rows' segments, row by row, straight into packets --------
         let origins = receivers.map(|r| r.map_or(Vec3::ZERO, |r| r.origin));
         segments.clear();
-        for (vpl, live) in vpls.iter().zip(&table.live) {
-            for lane in set_bits(lane_mask(live)) {
-                segments.push(origins[lane], vpl.target);
+        for (j, lanes) in table.traced() {
+            let target = vpls[j].target;
+            for lane in set_bits(lanes) {
+                segments.push(origins[lane], target);
             }
         }
         counts.shadow += segments.len() as u64;
         scene.occlude_segments(segments);
         let mut i = 0;
-        for (j, live) in table.live.iter().enumerate() {
-            for lane in set_bits(lane_mask(live)) {
+        for (j, lanes) in table.traced() {
+            for lane in set_bits(lanes) {
                 if !segments.occluded(i) {
                     sums[lane] += table.get(j, lane);
                 }
@@ -1135,6 +1137,7 @@ fn vertex_samples(
 
 #[cfg(test)]
 mod tests {
+    use super::super::gather::lane_mask;
     use super::*;
 
     #[test]
