@@ -16,8 +16,9 @@
 //! `RADIANT_NO_AVX2=1` in the environment forces the baseline version (read once): for
 //! comparing the two, and as a way out should a CPU misreport its features.
 //!
-//! This module holds the crate's only `unsafe` outside [`crate::embree`]: the call into the
-//! trampoline, whose precondition (the CPU has the features) is checked right before it.
+//! This module holds one of the crate's two `unsafe` blocks outside [`crate::embree`]: the call
+//! into the trampoline, whose precondition (the CPU has the features) is checked right before
+//! it. The other is [`crate::geometry::offset_ray_origin`]'s SSE2 lanes (baseline x86-64).
 #![allow(unsafe_code)]
 
 use std::sync::OnceLock;

@@ -128,42 +128,62 @@ pub fn offset_ray_origin(p: Vec3, ng: Vec3, dir: Vec3) -> Vec3 {
     const INT_SCALE: f32 = 256.0;
 
     let n = if ng.dot(dir) < 0.0 { -ng } else { ng };
-    let of_i = [
-        (INT_SCALE * n.x) as i32,
-        (INT_SCALE * n.y) as i32,
-        (INT_SCALE * n.z) as i32,
-    ];
-    let shift = |p: f32, of: i32| -> f32 {
-        let bits = p.to_bits() as i32;
-        let moved = if p < 0.0 {
-            bits.wrapping_sub(of)
-        } else {
-            bits.wrapping_add(of)
+    // The offset in ULPs, clamped to ±INT_SCALE: the same as a plain `as i32` for a unit
+    // normal (every caller's), and defined for anything else (NaN gives −INT_SCALE).
+    // On x86-64, the three axes (and a fourth, 0) as one SSE2 register: the scalar version's
+    // three saturating conversions and selects were about 60 instructions a call
+    // (docs/performance.md, "Seventh round"). Every lane computes what the scalar version below
+    // computes.
+    #[cfg(target_arch = "x86_64")]
+    #[allow(unsafe_code)]
+    // SAFETY: SSE2 is part of the x86-64 baseline, so every CPU this binary runs on has these
+    // instructions; the intrinsics touch registers only (no pointers).
+    unsafe {
+        use std::arch::x86_64::*;
+        let (p4, n4) = (
+            _mm_set_ps(0.0, p.z, p.y, p.x),
+            _mm_set_ps(0.0, n.z, n.y, n.x),
+        );
+        let scaled = _mm_mul_ps(_mm_set1_ps(INT_SCALE), n4);
+        let of = _mm_cvttps_epi32(_mm_min_ps(
+            _mm_max_ps(scaled, _mm_set1_ps(-INT_SCALE)),
+            _mm_set1_ps(INT_SCALE),
+        ));
+        let bits = _mm_castps_si128(p4);
+        let negative = _mm_castps_si128(_mm_cmplt_ps(p4, _mm_setzero_ps()));
+        let shifted = _mm_or_si128(
+            _mm_and_si128(negative, _mm_sub_epi32(bits, of)),
+            _mm_andnot_si128(negative, _mm_add_epi32(bits, of)),
+        );
+        let magnitude = _mm_andnot_ps(_mm_set1_ps(-0.0), p4);
+        let near = _mm_cmplt_ps(magnitude, _mm_set1_ps(ORIGIN));
+        let fixed = _mm_add_ps(p4, _mm_mul_ps(_mm_set1_ps(FLOAT_SCALE), n4));
+        let moved = _mm_or_ps(
+            _mm_and_ps(near, fixed),
+            _mm_andnot_ps(near, _mm_castsi128_ps(shifted)),
+        );
+        Vec3::new(
+            _mm_cvtss_f32(moved),
+            _mm_cvtss_f32(_mm_shuffle_ps::<0b01_01_01_01>(moved, moved)),
+            _mm_cvtss_f32(_mm_movehl_ps(moved, moved)),
+        )
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let axis = |p: f32, n: f32| -> f32 {
+            if p.abs() < ORIGIN {
+                return p + FLOAT_SCALE * n;
+            }
+            let of = (INT_SCALE * n).max(-INT_SCALE).min(INT_SCALE) as i32;
+            let bits = p.to_bits() as i32;
+            f32::from_bits(if p < 0.0 {
+                bits.wrapping_sub(of)
+            } else {
+                bits.wrapping_add(of)
+            } as u32)
         };
-        f32::from_bits(moved as u32)
-    };
-    let p_i = Vec3::new(
-        shift(p.x, of_i[0]),
-        shift(p.y, of_i[1]),
-        shift(p.z, of_i[2]),
-    );
-    Vec3::new(
-        if p.x.abs() < ORIGIN {
-            p.x + FLOAT_SCALE * n.x
-        } else {
-            p_i.x
-        },
-        if p.y.abs() < ORIGIN {
-            p.y + FLOAT_SCALE * n.y
-        } else {
-            p_i.y
-        },
-        if p.z.abs() < ORIGIN {
-            p.z + FLOAT_SCALE * n.z
-        } else {
-            p_i.z
-        },
-    )
+        Vec3::new(axis(p.x, n.x), axis(p.y, n.y), axis(p.z, n.z))
+    }
 }
 
 #[cfg(test)]
@@ -205,5 +225,65 @@ mod tests {
         let end = r.at(r.t_max);
         assert!(end.y < 2.0 && end.y > 1.99);
         assert!(r.origin.y > 0.0);
+    }
+
+    /// The offset as the chapter defines it, one axis at a time with `as i32`: the SSE2 lanes
+    /// must give its bits for every unit normal.
+    fn offset_by_definition(p: Vec3, ng: Vec3, dir: Vec3) -> Vec3 {
+        let n = if ng.dot(dir) < 0.0 { -ng } else { ng };
+        let axis = |p: f32, n: f32| {
+            if p.abs() < 1.0 / 32.0 {
+                return p + n / 65536.0;
+            }
+            let (bits, of) = (p.to_bits() as i32, (256.0 * n) as i32);
+            f32::from_bits(if p < 0.0 {
+                bits.wrapping_sub(of)
+            } else {
+                bits.wrapping_add(of)
+            } as u32)
+        };
+        Vec3::new(axis(p.x, n.x), axis(p.y, n.y), axis(p.z, n.z))
+    }
+
+    #[test]
+    fn offset_is_bitwise_its_definition() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / 16_777_216.0 * 2.0 - 1.0
+        };
+        let scales = [0.0, 1e-30, 1e-3, 0.03125, 0.5, 1.0, 3.0, 1e4, 1e30];
+        for k in 0..20_000 {
+            let scale = scales[k % scales.len()];
+            let p = Vec3::new(next(), next(), next()) * scale;
+            let n = Vec3::new(next(), next(), next()).normalize_or(Vec3::Z);
+            let dir = Vec3::new(next(), next(), next());
+            let (got, want) = (
+                offset_ray_origin(p, n, dir),
+                offset_by_definition(p, n, dir),
+            );
+            assert_eq!(
+                got.to_array().map(f32::to_bits),
+                want.to_array().map(f32::to_bits),
+                "p {p:?} n {n:?} dir {dir:?}"
+            );
+        }
+        // Axis-aligned normals, signed zeros and the boundary of the fixed offset.
+        for p in [
+            Vec3::new(-0.0, 0.0, 1.0 / 32.0),
+            Vec3::new(-1.0 / 32.0, 2.0, -5.0),
+        ] {
+            for n in [Vec3::X, -Vec3::Y, Vec3::Z] {
+                let got = offset_ray_origin(p, n, Vec3::ONE)
+                    .to_array()
+                    .map(f32::to_bits);
+                let want = offset_by_definition(p, n, Vec3::ONE)
+                    .to_array()
+                    .map(f32::to_bits);
+                assert_eq!(got, want, "p {p:?} n {n:?}");
+            }
+        }
     }
 }
