@@ -753,24 +753,21 @@ impl SegmentPackets {
     }
 
     /// Appends [`Ray::segment`]`(origin, end)`; an untraceable one (asserted in debug builds) is
-    /// an inactive lane, answered as not occluded, as [`Accel::occluded_batch`] answers it.
+    /// an inactive lane, answered as not occluded, as [`Accel::occluded_batch`] answers it. The
+    /// lane is only stored here; [`SegmentPackets::seal`] tests every lane of a packet at once
+    /// (a test per push, with its branch, was a third of the push's cost: docs/performance.md,
+    /// "Seventh round").
     #[inline(always)]
     pub fn push(&mut self, origin: Vec3, end: Vec3) {
         let (p, l) = (self.len / 8, self.len % 8);
-        if l == 0 {
-            // A packet is initialised whole when its first lane is written, so its unused
-            // lanes are inactive and every field is set, whatever the buffer held before.
-            if p == self.packets.len() {
-                self.packets.push(pack_rays(&[]));
-            } else {
-                self.packets[p] = pack_rays(&[]);
-            }
+        if p == self.packets.len() {
+            // A new packet gets its fixed fields (time, mask, id, flags) here, once; a reused
+            // one has them from before (Embree writes only tfar), and `seal` rewrites the lanes
+            // that this use leaves unwritten.
+            self.packets.push(pack_rays(&[]));
         }
         self.len += 1;
         let ray = Ray::segment(origin, end);
-        if !checked_traceable(&ray) {
-            return;
-        }
         let packet = &mut self.packets[p];
         packet.org_x[l] = ray.origin.x;
         packet.org_y[l] = ray.origin.y;
@@ -782,6 +779,54 @@ impl SegmentPackets {
         packet.tfar[l] = ray.t_max;
     }
 
+    /// Makes every lane that is not a pushed, traceable segment inactive (with the finite
+    /// contents of an unused lane), lane-parallel over each packet: the untraceable segments and
+    /// the last packet's lanes past [`SegmentPackets::len`]. Before the query only.
+    #[inline(always)]
+    fn seal(&mut self) {
+        let count = self.len.div_ceil(8);
+        for (p, packet) in self.packets[..count].iter_mut().enumerate() {
+            let pushed = (self.len - 8 * p).min(8);
+            // `is_traceable` for each lane, as an all-ones or all-zeros word: integer masks
+            // and plain loops, so the compiler runs the 8 lanes as one vector.
+            let keep: [u32; 8] = std::array::from_fn(|l| {
+                let finite = |x: f32, y: f32, z: f32| x.is_finite() & y.is_finite() & z.is_finite();
+                let (tnear, tfar) = (packet.tnear[l], packet.tfar[l]);
+                let ok = (l < pushed)
+                    & finite(packet.org_x[l], packet.org_y[l], packet.org_z[l])
+                    & finite(packet.dir_x[l], packet.dir_y[l], packet.dir_z[l])
+                    & ((packet.dir_x[l] != 0.0)
+                        | (packet.dir_y[l] != 0.0)
+                        | (packet.dir_z[l] != 0.0))
+                    & (tnear >= 0.0)
+                    & (tnear <= tfar);
+                (ok as u32).wrapping_neg()
+            });
+            debug_assert!(
+                keep[..pushed].iter().all(|&k| k != 0),
+                "untraceable segment handed to Embree: packet {p}, lanes {keep:x?}"
+            );
+            if keep.iter().fold(u32::MAX, |all, &k| all & k) == u32::MAX {
+                continue; // every lane a traceable segment: the common case
+            }
+            let select = |field: &mut [f32; 8], unused: f32| {
+                for l in 0..8 {
+                    field[l] = f32::from_bits(
+                        (field[l].to_bits() & keep[l]) | (unused.to_bits() & !keep[l]),
+                    );
+                }
+            };
+            select(&mut packet.org_x, INACTIVE_LANE.origin.x);
+            select(&mut packet.org_y, INACTIVE_LANE.origin.y);
+            select(&mut packet.org_z, INACTIVE_LANE.origin.z);
+            select(&mut packet.dir_x, INACTIVE_LANE.dir.x);
+            select(&mut packet.dir_y, INACTIVE_LANE.dir.y);
+            select(&mut packet.dir_z, INACTIVE_LANE.dir.z);
+            select(&mut packet.tnear, INACTIVE_LANE.t_min);
+            select(&mut packet.tfar, INACTIVE_LANE.t_max);
+        }
+    }
+
     /// After [`Accel::occlude_segments`]: whether segment `i` is blocked.
     #[inline(always)]
     pub fn occluded(&self, i: usize) -> bool {
@@ -789,16 +834,17 @@ impl SegmentPackets {
         self.packets[i / 8].tfar[i % 8] < 0.0
     }
 
-    /// Segment `i` as a ray, `None` for an inactive lane; before the query only (an occluded
+    /// Segment `i` as a ray, `None` for an untraceable one; before the query only (an occluded
     /// lane's tfar is −∞ after it).
     pub fn ray(&self, i: usize) -> Option<Ray> {
         let (p, l) = (&self.packets[i / 8], i % 8);
-        (p.tnear[l] <= p.tfar[l]).then(|| Ray {
+        let ray = Ray {
             origin: Vec3::new(p.org_x[l], p.org_y[l], p.org_z[l]),
             dir: Vec3::new(p.dir_x[l], p.dir_y[l], p.dir_z[l]),
             t_min: p.tnear[l],
             t_max: p.tfar[l],
-        })
+        };
+        (i < self.len && is_traceable(&ray)).then_some(ray)
     }
 
     /// Marks segment `i` blocked (for occlusion decided outside Embree: cutouts).
@@ -809,15 +855,19 @@ impl SegmentPackets {
 
 impl Accel {
     /// Answers every segment of `segments` (read back by [`SegmentPackets::occluded`]), one
-    /// `rtcOccluded8` per packet, all packets in one call into the shim.
+    /// `rtcOccluded8` per packet, all packets in one call into the shim. Inlined, so that the
+    /// lane tests before it run in the caller's AVX2 code where it has that.
+    #[inline(always)]
     pub fn occlude_segments(&self, segments: &mut SegmentPackets) {
         let count = segments.len.div_ceil(8);
         if count == 0 {
             return;
         }
+        segments.seal();
         // SAFETY: the scene is committed and live; `segments.packets` holds at least `count`
-        // 32-byte-aligned `RTCRay8`s (a Vec of the aligned type), each written whole when its
-        // first lane was pushed; Embree reads them and writes only their tfar.
+        // 32-byte-aligned `RTCRay8`s (a Vec of the aligned type), every field initialised (when
+        // the packet was first created) and every lane traceable or inactive (`seal`); Embree
+        // reads them and writes only their tfar.
         unsafe {
             sys::rd_occluded8(
                 self.scene.0.as_ptr(),

@@ -334,6 +334,7 @@ impl Scene {
     }
 
     /// Occlusion of every segment of `segments` (see [`crate::embree::SegmentPackets`]).
+    #[inline(always)]
     pub fn occlude_segments(&self, segments: &mut crate::embree::SegmentPackets) {
         if self.cutouts {
             for i in 0..segments.len() {
