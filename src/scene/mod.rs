@@ -292,7 +292,12 @@ impl Scene {
     pub fn intersect(&self, ray: &Ray) -> Option<SurfaceHit> {
         let hit = self.accel.intersect(ray)?;
         let first = self.surface_hit(ray, hit.prim_id, hit.u, hit.v, hit.t);
-        self.resolve_cutouts(ray, first)
+        // Tested here, so a scene without cutouts does not pass the hit record through a call.
+        if self.cutouts {
+            self.resolve_cutouts(ray, first)
+        } else {
+            Some(first)
+        }
     }
 
     /// Closest hits of many rays (batched through Embree where that is faster).
@@ -306,7 +311,11 @@ impl Scene {
             for ((out, h), ray) in hits.iter_mut().zip(raw.iter()).zip(rays) {
                 *out = h.and_then(|h| {
                     let first = self.surface_hit(ray, h.prim_id, h.u, h.v, h.t);
-                    self.resolve_cutouts(ray, first)
+                    if self.cutouts {
+                        self.resolve_cutouts(ray, first)
+                    } else {
+                        Some(first)
+                    }
                 });
             }
         }
@@ -372,11 +381,9 @@ impl Scene {
 
     /// Follows `ray` through cut-away hits, starting at its first hit. Each continuation leaves
     /// the cut-away point on the far side of its surface (the same offsets as every other ray),
-    /// so it cannot meet that triangle again; the loop is bounded by the triangle count.
+    /// so it cannot meet that triangle again; the loop is bounded by the triangle count. Only
+    /// for a scene with cutouts (the callers test it).
     fn resolve_cutouts(&self, ray: &Ray, mut hit: SurfaceHit) -> Option<SurfaceHit> {
-        if !self.cutouts {
-            return Some(hit);
-        }
         let end = ray.at(ray.t_max.min(f32::MAX));
         let bounded = ray.t_max.is_finite();
         for _ in 0..=self.mesh.triangles.len() {
