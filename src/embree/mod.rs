@@ -755,8 +755,8 @@ impl SegmentPackets {
     /// Appends [`Ray::segment`]`(origin, end)`; an untraceable one (asserted in debug builds) is
     /// an inactive lane, answered as not occluded, as [`Accel::occluded_batch`] answers it. The
     /// lane is only stored here; [`SegmentPackets::seal`] tests every lane of a packet at once
-    /// (a test per push, with its branch, was a third of the push's cost: docs/performance.md,
-    /// "Seventh round").
+    /// (the test per push, with its branch, was 77 M of the packing's 127 M instructions in
+    /// docs/performance.md's "Seventh round").
     #[inline(always)]
     pub fn push(&mut self, origin: Vec3, end: Vec3) {
         let (p, l) = (self.len / 8, self.len % 8);
