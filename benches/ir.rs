@@ -1,11 +1,12 @@
 //! Instant radiosity's render loop against raw Embree tracing the same ray mix.
 //!
 //! For each scene (the Cornell box, and 64 spheres in a box, 1,032,206 triangles, lit by a
-//! ceiling quad), `ir` renders 256² at 1 and at 2 threads (median of 3 runs), and its ray counts
-//! give the mix: camera rays (one per camera sample), residual rays (the other closest-hit rays)
-//! and shadow rays. The raw-C baseline ([`radiant::embree::baseline`]: `rtcIntersect8` /
-//! `rtcIntersect1` / `rtcOccluded8` called from C on the same BVH, FTZ/DAZ once per thread)
-//! traces each kind on rays built the way the renderer builds them:
+//! ceiling quad), `ir` renders 256² at 1 and at 2 threads (the fastest of [`ROUNDS`] runs, each
+//! followed by a raw-C run of each ray kind, whose fastest rates make the baseline), and its
+//! ray counts give the mix: camera rays (one per camera sample), residual rays (the other
+//! closest-hit rays) and shadow rays. The raw-C baseline ([`radiant::embree::baseline`]:
+//! `rtcIntersect8` / `rtcIntersect1` / `rtcOccluded8` called from C on the same BVH, FTZ/DAZ
+//! once per thread) traces each kind on rays built the way the renderer builds them:
 //! - camera: pixel centres in scanline order, as packets of 8 neighbours;
 //! - residual: from each camera hit, a cosine-distributed direction bounded by the residual
 //!   range √(|cos θ| / b), single rays;
@@ -134,18 +135,22 @@ fn real_rays(scene: &Scene) -> radiant::Result<[Vec<Ray>; 3]> {
 }
 
 /// Raw-C rays per second of `rays` under `query` on `threads` (best of 3: the baseline's speed).
+/// Rays per second of one raw-C run over `rays` (about 2 M rays).
 fn raw_rate(accel: &Accel, rays: &[Ray], query: RawQuery, threads: usize) -> f64 {
     let raw = RawRays::new(rays).expect("traceable rays");
     let repeat = (2_000_000 / rays.len()).max(1);
-    (0..3)
-        .map(|_| {
-            let run = accel
-                .trace_raw_c(&raw, repeat, 4096, query, threads)
-                .expect("raw-C baseline");
-            (rays.len() * repeat) as f64 / run.wall_seconds
-        })
-        .fold(0.0, f64::max)
+    let run = accel
+        .trace_raw_c(&raw, repeat, 4096, query, threads)
+        .expect("raw-C baseline");
+    (rays.len() * repeat) as f64 / run.wall_seconds
 }
+
+/// Runs of each side: a render and a raw-C run of each ray kind alternate, the render keeps its
+/// fastest run and each kind its fastest rate. On a shared VM noise only ever adds time, and it
+/// drifts over a minute, so the same statistic for both sides, measured side by side, is the
+/// fair ratio (until the seventh round the render kept its median of 3 runs, made before the
+/// raw-C runs, which kept their best of 3).
+const ROUNDS: usize = 5;
 
 fn main() -> radiant::Result<()> {
     println!("| scene | threads | passes | render s | camera / residual / shadow rays (M) | raw-C s, same mix | ratio | scaling |");
@@ -170,29 +175,40 @@ fn main() -> radiant::Result<()> {
                 threads: Some(threads),
                 ..Default::default()
             };
-            let mut runs: Vec<_> = (0..3)
-                .map(|_| render(scene, &settings, &mut Silent))
-                .collect::<Result<_, _>>()?;
-            runs.sort_by(|a, b| a.stats.seconds.total_cmp(&b.stats.seconds));
-            let s = &runs[1].stats;
-            let cameras = (s.passes * s.samples_per_pass) as f64 * (SIZE * SIZE) as f64;
-            let residuals = s.rays.closest as f64 - cameras;
-            let shadows = s.rays.shadow as f64;
-            let raw = cameras / raw_rate(&accel, &primary, RawQuery::Intersect8, threads)
-                + residuals / raw_rate(&accel, &residual, RawQuery::Intersect1, threads)
-                + shadows / raw_rate(&accel, &shadow, RawQuery::Occluded8, threads);
+            // The ray counts are the same in every run (a fixed number of passes).
+            let mut best = f64::INFINITY;
+            let mut rates = [0.0f64; 3]; // raw-C rays/s: camera, residual, shadow
+            let mut counts = (0.0, 0.0, 0.0);
+            for _ in 0..ROUNDS {
+                let s = render(scene, &settings, &mut Silent)?.stats;
+                let cameras = (s.passes * s.samples_per_pass) as f64 * (SIZE * SIZE) as f64;
+                counts = (
+                    cameras,
+                    s.rays.closest as f64 - cameras,
+                    s.rays.shadow as f64,
+                );
+                best = best.min(s.seconds);
+                for (rate, (rays, query)) in rates.iter_mut().zip([
+                    (&primary, RawQuery::Intersect8),
+                    (&residual, RawQuery::Intersect1),
+                    (&shadow, RawQuery::Occluded8),
+                ]) {
+                    *rate = rate.max(raw_rate(&accel, rays, query, threads));
+                }
+            }
+            let (cameras, residuals, shadows) = counts;
+            let raw = cameras / rates[0] + residuals / rates[1] + shadows / rates[2];
             if threads == 1 {
-                one_thread = s.seconds;
+                one_thread = best;
             }
             println!(
-                "| {name} | {threads} | {passes} | {:.3} | {:.2} / {:.2} / {:.2} | {raw:.3} | {:.2} | {} |",
-                s.seconds,
+                "| {name} | {threads} | {passes} | {best:.3} | {:.2} / {:.2} / {:.2} | {raw:.3} | {:.2} | {} |",
                 cameras * 1e-6,
                 residuals * 1e-6,
                 shadows * 1e-6,
-                raw / s.seconds,
+                raw / best,
                 if threads == 2 {
-                    format!("{:.2}×", one_thread / s.seconds)
+                    format!("{:.2}×", one_thread / best)
                 } else {
                     String::new()
                 }
