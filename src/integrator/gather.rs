@@ -178,12 +178,17 @@ pub(super) fn set_bits(mut mask: u8) -> impl Iterator<Item = usize> {
     })
 }
 
-/// The largest of 8 values, as a tree of lane-wise maxima (the compiler keeps it in SIMD
-/// registers; a running maximum would be a chain of 8 dependent steps).
+/// The largest of 8 values, none of them NaN, as a tree of lane-wise maxima (the compiler keeps
+/// it in SIMD registers; a running maximum would be a chain of 8 dependent steps). A compare and
+/// select, one `maxps` each: `f32::max`'s NaN rule cost two more instructions per step.
 #[inline(always)]
 fn max8(q: [f32; 8]) -> f32 {
-    let a: [f32; 4] = std::array::from_fn(|i| q[i].max(q[i + 4]));
-    a[0].max(a[2]).max(a[1].max(a[3]))
+    let max = |a: f32, b: f32| if a > b { a } else { b };
+    let mut a = [0.0f32; 4];
+    for i in 0..4 {
+        a[i] = max(q[i], q[i + 4]);
+    }
+    max(max(a[0], a[2]), max(a[1], a[3]))
 }
 
 /// The unoccluded VPL contributions of one gather: a row per VPL of the subset, in subset
@@ -305,19 +310,18 @@ impl ContributionTable {
             // a live lane whose Y is not a positive number, 0 at a lane without a term: the row
             // is weak exactly when every q is below 1, and then p is the largest. (Selects over
             // the 8 lanes, so the row runs 8 wide; a bit per lane in a loop ran a lane at a
-            // time.)
-            let q: [f32; 8] = std::array::from_fn(|l| {
-                let q = if y[l] > 0.0 {
+            // time. The live mask is applied to the bits: a select on `live[l]` was compiled as
+            // a branch per lane around the product, docs/performance.md, "Seventh round".) No q
+            // is a NaN: Y > 0 excludes one, and 1/(t·C_l) is positive or +∞.
+            let mut q = [0.0f32; 8];
+            for l in 0..8 {
+                let weak = if y[l] > 0.0 {
                     y[l] * inverse[l]
                 } else {
                     f32::INFINITY
                 };
-                if live[l] {
-                    q
-                } else {
-                    0.0
-                }
-            });
+                q[l] = f32::from_bits(weak.to_bits() & u32::from(live[l]).wrapping_neg());
+            }
             let live_bits = lane_mask(live);
             if live_bits == 0 {
                 continue; // nothing to trace

@@ -946,7 +946,7 @@ impl InstantRadiosity {
         let uniform = pass.subset_uniform(subset);
         for (j, (vpl, (live, value))) in vpls.iter().zip(table.rows(vpls.len())).enumerate() {
             let uniform = uniform.get(j).and_then(Option::as_ref);
-            let one_by_one = match uniform.filter(|u| contributes(u.radiated)) {
+            let one_by_one = match uniform {
                 Some(u) => {
                     uniform_contributions(u, &lanes, self.bound, live, value);
                     scalar

@@ -2,7 +2,7 @@
 
 use super::walk::{sample_emitter_vertex, walk_light_path, LightVertex};
 use super::{UniformVpl, Vpl, VplKind, VplPass};
-use crate::integrator::RayCounts;
+use crate::integrator::{contributes, RayCounts};
 use crate::light::Light;
 use crate::material::LobeSplit;
 use crate::sampling::Sampler;
@@ -103,7 +103,13 @@ pub fn generate_vpls(
     }
     let vpls: Vec<Vpl> = tagged.into_iter().map(|(_, v)| v).collect();
     VplPass {
-        uniform: vpls.iter().map(UniformVpl::of).collect(),
+        // A VPL that radiates nothing worth a shadow ray gets no view: the gather then takes
+        // its general path, which finds no term either, and the test is made here once per
+        // pass instead of for every octet's row (docs/performance.md, "Seventh round").
+        uniform: vpls
+            .iter()
+            .map(|v| UniformVpl::of(v).filter(|u| contributes(u.radiated)))
+            .collect(),
         vpls,
         subset_start,
         paths,

@@ -162,8 +162,9 @@ impl UniformVpl {
 pub struct VplPass {
     /// VPLs, grouped by subset: subset `s` holds the VPLs of light paths `j` with `j mod S = s`.
     pub vpls: Vec<Vpl>,
-    /// `UniformVpl::of` each of `vpls`, in the same order (a pass built without them gathers
-    /// every VPL by the general path: slower, the same estimate).
+    /// `UniformVpl::of` each of `vpls`, in the same order, `None` also for one that radiates
+    /// nothing worth a shadow ray (a VPL without a view, or a pass built without them, is
+    /// gathered by the general path: slower, the same estimate).
     pub uniform: Vec<Option<UniformVpl>>,
     /// `subset_start[s]..subset_start[s + 1]` indexes subset `s` in `vpls`.
     pub subset_start: Vec<usize>,
