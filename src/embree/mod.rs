@@ -790,18 +790,15 @@ impl SegmentPackets {
             // `is_traceable` for each lane, as an all-ones or all-zeros word: integer masks
             // and plain loops, so the compiler runs the 8 lanes as one vector.
             let keep: [u32; 8] = std::array::from_fn(|l| {
-                let finite = |x: f32, y: f32, z: f32| x.is_finite() & y.is_finite() & z.is_finite();
-                let (tnear, tfar) = (packet.tnear[l], packet.tfar[l]);
-                let ok = (l < pushed)
-                    & finite(packet.org_x[l], packet.org_y[l], packet.org_z[l])
-                    & finite(packet.dir_x[l], packet.dir_y[l], packet.dir_z[l])
-                    & ((packet.dir_x[l] != 0.0)
-                        | (packet.dir_y[l] != 0.0)
-                        | (packet.dir_z[l] != 0.0))
-                    & (tnear >= 0.0)
-                    & (tnear <= tfar);
-                (ok as u32).wrapping_neg()
-            });
+                let lane = Ray {
+                    origin: Vec3::new(packet.org_x[l], packet.org_y[l], packet.org_z[l]),
+                    dir: Vec3::new(packet.dir_x[l], packet.dir_y[l], packet.dir_z[l]),
+                    t_min: packet.tnear[l],
+                    t_max: packet.tfar[l],
+                };
+                ((l < pushed) & is_traceable(&lane)) as u32
+            })
+            .map(u32::wrapping_neg);
             debug_assert!(
                 keep[..pushed].iter().all(|&k| k != 0),
                 "untraceable segment handed to Embree: packet {p}, lanes {keep:x?}"

@@ -117,23 +117,22 @@ pub fn point_self_intersection_distance(p: Vec3) -> f32 {
     (256.0 * ulp).max(3f32.sqrt() / 65536.0)
 }
 
+// Constants from the chapter: below `ORIGIN` in magnitude ULPs become too small, so a fixed
+// offset of `FLOAT_SCALE` is used; elsewhere the offset is `INT_SCALE` ULPs along n.
+const ORIGIN: f32 = 1.0 / 32.0;
+const FLOAT_SCALE: f32 = 1.0 / 65536.0;
+const INT_SCALE: f32 = 256.0;
+
 /// Wächter–Binder origin offset: `p` moved off its surface (geometric normal `ng`) to the side that
 /// `dir` points to.
 #[inline(always)]
 pub fn offset_ray_origin(p: Vec3, ng: Vec3, dir: Vec3) -> Vec3 {
-    // Constants from the chapter: below `ORIGIN` in magnitude ULPs become too small, so a fixed
-    // offset of `FLOAT_SCALE` is used; elsewhere the offset is `INT_SCALE` ULPs along n.
-    const ORIGIN: f32 = 1.0 / 32.0;
-    const FLOAT_SCALE: f32 = 1.0 / 65536.0;
-    const INT_SCALE: f32 = 256.0;
-
     let n = if ng.dot(dir) < 0.0 { -ng } else { ng };
     // The offset in ULPs, clamped to ±INT_SCALE: the same as a plain `as i32` for a unit
     // normal (every caller's), and defined for anything else (NaN gives −INT_SCALE).
     // On x86-64, the three axes (and a fourth, 0) as one SSE2 register: the scalar version's
     // three saturating conversions and selects were about 60 instructions a call
-    // (docs/performance.md, "Seventh round"). Every lane computes what the scalar version below
-    // computes.
+    // (docs/performance.md, "Seventh round"). Every lane computes what `offset_axis` computes.
     #[cfg(target_arch = "x86_64")]
     #[allow(unsafe_code)]
     // SAFETY: SSE2 is part of the x86-64 baseline, so every CPU this binary runs on has these
@@ -169,21 +168,28 @@ pub fn offset_ray_origin(p: Vec3, ng: Vec3, dir: Vec3) -> Vec3 {
         )
     }
     #[cfg(not(target_arch = "x86_64"))]
-    {
-        let axis = |p: f32, n: f32| -> f32 {
-            if p.abs() < ORIGIN {
-                return p + FLOAT_SCALE * n;
-            }
-            let of = (INT_SCALE * n).max(-INT_SCALE).min(INT_SCALE) as i32;
-            let bits = p.to_bits() as i32;
-            f32::from_bits(if p < 0.0 {
-                bits.wrapping_sub(of)
-            } else {
-                bits.wrapping_add(of)
-            } as u32)
-        };
-        Vec3::new(axis(p.x, n.x), axis(p.y, n.y), axis(p.z, n.z))
+    Vec3::new(
+        offset_axis(p.x, n.x),
+        offset_axis(p.y, n.y),
+        offset_axis(p.z, n.z),
+    )
+}
+
+/// One axis of [`offset_ray_origin`], scalar: coordinate `p` moved along normal component `n`
+/// (already turned to the side of the direction). The definition the SSE2 lanes are tested
+/// against, and the version other architectures run.
+#[cfg(any(test, not(target_arch = "x86_64")))]
+fn offset_axis(p: f32, n: f32) -> f32 {
+    if p.abs() < ORIGIN {
+        return p + FLOAT_SCALE * n;
     }
+    let of = (INT_SCALE * n).max(-INT_SCALE).min(INT_SCALE) as i32;
+    let bits = p.to_bits() as i32;
+    f32::from_bits(if p < 0.0 {
+        bits.wrapping_sub(of)
+    } else {
+        bits.wrapping_add(of)
+    } as u32)
 }
 
 #[cfg(test)]
@@ -227,22 +233,14 @@ mod tests {
         assert!(r.origin.y > 0.0);
     }
 
-    /// The offset as the chapter defines it, one axis at a time with `as i32`: the SSE2 lanes
-    /// must give its bits for every unit normal.
+    /// The offset one axis at a time ([`offset_axis`]): the SSE2 lanes must give its bits.
     fn offset_by_definition(p: Vec3, ng: Vec3, dir: Vec3) -> Vec3 {
         let n = if ng.dot(dir) < 0.0 { -ng } else { ng };
-        let axis = |p: f32, n: f32| {
-            if p.abs() < 1.0 / 32.0 {
-                return p + n / 65536.0;
-            }
-            let (bits, of) = (p.to_bits() as i32, (256.0 * n) as i32);
-            f32::from_bits(if p < 0.0 {
-                bits.wrapping_sub(of)
-            } else {
-                bits.wrapping_add(of)
-            } as u32)
-        };
-        Vec3::new(axis(p.x, n.x), axis(p.y, n.y), axis(p.z, n.z))
+        Vec3::new(
+            offset_axis(p.x, n.x),
+            offset_axis(p.y, n.y),
+            offset_axis(p.z, n.z),
+        )
     }
 
     #[test]

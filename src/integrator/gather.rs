@@ -204,8 +204,8 @@ pub(super) struct ContributionTable {
     luminance: Vec<[f32; 8]>,
     /// The rows whose shadow rays are traced, in row order, with their live lanes as bits
     /// ([`ContributionTable::select_all`] or [`ContributionTable::cull`]): the loops that build
-    /// and read the segments visit these alone, not every row (with culling most rows have
-    /// none).
+    /// and read the segments visit these alone, not every row (with culling at the default
+    /// threshold, 81 % of the Cornell box's row lanes get no ray: docs/performance.md).
     traced: Vec<(u32, u8)>,
 }
 

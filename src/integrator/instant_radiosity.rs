@@ -942,7 +942,8 @@ impl InstantRadiosity {
                 }
             }
         }
-        // A VPL without a uniform view (a pass built without them) takes the general path.
+        // A VPL without a uniform view (one that radiates nothing worth a ray, or any VPL of a
+        // pass built without views) takes the general path.
         let uniform = pass.subset_uniform(subset);
         for (j, (vpl, (live, value))) in vpls.iter().zip(table.rows(vpls.len())).enumerate() {
             let uniform = uniform.get(j).and_then(Option::as_ref);

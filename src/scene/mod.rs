@@ -292,12 +292,7 @@ impl Scene {
     pub fn intersect(&self, ray: &Ray) -> Option<SurfaceHit> {
         let hit = self.accel.intersect(ray)?;
         let first = self.surface_hit(ray, hit.prim_id, hit.u, hit.v, hit.t);
-        // Tested here, so a scene without cutouts does not pass the hit record through a call.
-        if self.cutouts {
-            self.resolve_cutouts(ray, first)
-        } else {
-            Some(first)
-        }
+        self.resolve_cutouts(ray, first)
     }
 
     /// Closest hits of many rays (batched through Embree where that is faster).
@@ -311,11 +306,7 @@ impl Scene {
             for ((out, h), ray) in hits.iter_mut().zip(raw.iter()).zip(rays) {
                 *out = h.and_then(|h| {
                     let first = self.surface_hit(ray, h.prim_id, h.u, h.v, h.t);
-                    if self.cutouts {
-                        self.resolve_cutouts(ray, first)
-                    } else {
-                        Some(first)
-                    }
+                    self.resolve_cutouts(ray, first)
                 });
             }
         }
@@ -381,9 +372,21 @@ impl Scene {
 
     /// Follows `ray` through cut-away hits, starting at its first hit. Each continuation leaves
     /// the cut-away point on the far side of its surface (the same offsets as every other ray),
-    /// so it cannot meet that triangle again; the loop is bounded by the triangle count. Only
-    /// for a scene with cutouts (the callers test it).
-    fn resolve_cutouts(&self, ray: &Ray, mut hit: SurfaceHit) -> Option<SurfaceHit> {
+    /// so it cannot meet that triangle again; the loop is bounded by the triangle count.
+    /// Inlined: a scene without cutouts must not pass every hit record through a call
+    /// (docs/performance.md, "Seventh round"); the loop itself is `follow_cutouts`.
+    #[inline(always)]
+    fn resolve_cutouts(&self, ray: &Ray, hit: SurfaceHit) -> Option<SurfaceHit> {
+        if self.cutouts {
+            self.follow_cutouts(ray, hit)
+        } else {
+            Some(hit)
+        }
+    }
+
+    /// [`Scene::resolve_cutouts`] in a scene with cutouts.
+    #[inline(never)]
+    fn follow_cutouts(&self, ray: &Ray, mut hit: SurfaceHit) -> Option<SurfaceHit> {
         let end = ray.at(ray.t_max.min(f32::MAX));
         let bounded = ray.t_max.is_finite();
         for _ in 0..=self.mesh.triangles.len() {
