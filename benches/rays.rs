@@ -27,7 +27,8 @@
 //! `rtcOccluded1`/`rtcIntersect8`/`rtcOccluded8` directly, FTZ/DAZ set once per thread, timed
 //! inside C; both must count the same hits. Wrapper and C runs alternate (ABBA); the table shows
 //! medians and the median of the per-pair ratios, by wall time and by CPU time (the machine is
-//! shared: CPU time counts only the time our threads ran). Then robust mode and build quality are compared.
+//! shared: CPU time counts only the time our threads ran). Then robust mode and build quality
+//! are compared.
 //! Arguments (after `--`) pick sections: `cornell`, `big`, `robust`, `build` (default: all).
 
 use std::cell::RefCell;
