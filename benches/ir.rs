@@ -134,8 +134,8 @@ fn real_rays(scene: &Scene) -> radiant::Result<[Vec<Ray>; 3]> {
     Ok([primary, residual, shadow])
 }
 
-/// Raw-C rays per second of `rays` under `query` on `threads` (best of 3: the baseline's speed).
-/// Rays per second of one raw-C run over `rays` (about 2 M rays).
+/// Raw-C rays per second of one run of `rays` (repeated to about 2 M rays) under `query` on
+/// `threads`; `main` keeps the fastest of [`ROUNDS`] runs as the baseline's rate.
 fn raw_rate(accel: &Accel, rays: &[Ray], query: RawQuery, threads: usize) -> f64 {
     let raw = RawRays::new(rays).expect("traceable rays");
     let repeat = (2_000_000 / rays.len()).max(1);
