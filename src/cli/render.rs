@@ -83,7 +83,8 @@ pub struct RenderArgs {
     pub near_specular: Option<f32>,
     /// Instant radiosity: a VPL whose term at each of 8 neighbouring receivers is below T times
     /// that receiver's unoccluded VPL sum traces its shadow rays only with probability
-    /// max(term/(T x sum)), weighted by the inverse (unbiased; 0 traces every ray) [default: 0.05].
+    /// max(term/(T x sum)), weighted by the inverse, around the share of the receiver's strong
+    /// VPLs it sees (unbiased, never negative; 0 traces every ray) [default: 0.2].
     #[arg(long, value_name = "T")]
     pub shadow_cull: Option<f32>,
     /// Point set: see `--help` of the sampling layer (random, …).

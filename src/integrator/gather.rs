@@ -202,11 +202,19 @@ pub(super) struct ContributionTable {
     pub live: Vec<[bool; 8]>,
     /// By row and lane: the luminance of c (culling's scratch).
     luminance: Vec<[f32; 8]>,
-    /// The rows whose shadow rays are traced, in row order, with their live lanes as bits
+    /// The rows whose shadow rays are traced, in row order, with their live lanes as bits and
+    /// whether the row is weak (kept by culling's roulette, weighted 1/p)
     /// ([`ContributionTable::select_all`] or [`ContributionTable::cull`]): the loops that build
     /// and read the segments visit these alone, not every row (with culling at the default
-    /// threshold, 81 % of the Cornell box's row lanes get no ray: docs/performance.md).
-    traced: Vec<(u32, u8)>,
+    /// threshold the Cornell box traces 12 % of the shadow rays it would trace without culling:
+    /// docs/performance.md, "Ninth round").
+    traced: Vec<(u32, u8, bool)>,
+    /// By channel and lane: W_l, the sum of the unweighted terms of the weak rows (traced or
+    /// not), the control variate's known integral ([`ContributionTable::sums`]).
+    weak_sum: [[f32; 8]; 3],
+    /// By channel and lane: the most the kept weak rows' c/p can sum to, whatever the culling
+    /// number (the bound that keeps the control variate's estimate non-negative).
+    weak_bound: [[f32; 8]; 3],
 }
 
 impl ContributionTable {
@@ -236,19 +244,94 @@ impl ContributionTable {
     /// [`ContributionTable::select_all`] or [`ContributionTable::cull`] chose them.
     #[inline(always)]
     pub fn traced(&self) -> impl Iterator<Item = (usize, u8)> + '_ {
-        self.traced.iter().map(|&(j, m)| (j as usize, m))
+        self.traced.iter().map(|&(j, m, _)| (j as usize, m))
     }
 
     /// Every row with a live term is traced (no culling).
     #[inline(always)]
     pub fn select_all(&mut self) {
         self.traced.clear();
+        self.weak_sum = [[0.0; 8]; 3];
+        self.weak_bound = [[0.0; 8]; 3];
         for (j, live) in self.live.iter().enumerate() {
             let m = lane_mask(live);
             if m != 0 {
-                self.traced.push((j as u32, m));
+                self.traced.push((j as u32, m, false));
             }
         }
+    }
+
+    /// Each lane's VPL sum Σ_j c_j V_j, from the visibilities of the traced rows' segments,
+    /// `occluded(i)` for the i-th (the traced rows in order, each row's lanes in increasing
+    /// order).
+    ///
+    /// A strong row's terms count as c V. Culling's roulette over the weak rows (indicator χ_j,
+    /// E[χ_j] = p_j) is used as a control variate on the visibility:
+    ///
+    ///   Σ_weak c V  ≈  α W + Σ_weak (χ/p) c (V − α),   W = Σ_weak c,
+    ///
+    /// unbiased for any α that does not depend on the χ, with the variance of the roulette's
+    /// sum of c (V − α)/p instead of c V/p: where a receiver sees the VPLs, the weak rows now
+    /// cost almost no noise. α_l is the visible share of lane l's strong-row luminance
+    /// (Σ Y V / Σ Y over the rows traced because they are strong, whatever the culling number),
+    /// 0 where the lane has no strong row. It is then lowered, where needed, so that the
+    /// estimate cannot be negative for any culling number: the weak rows traced give at most
+    /// `weak_bound` (see [`ContributionTable::cull`]), so α·(bound − W) ≤ the strong rows' seen
+    /// sum keeps every channel ≥ 0 (with a margin of 2⁻¹⁰ against rounding). Both the share and
+    /// the bound depend on the strong rows and the unoccluded terms only, so α stays
+    /// independent of the roulette.
+    #[inline(always)]
+    pub fn sums(&self, mut occluded: impl FnMut(usize) -> bool) -> [Vec3; 8] {
+        // A lane's strong-row sum, its weak rows' traced (c/p) and seen (c V/p) sums, and the
+        // luminance seen and traced in strong rows.
+        let mut strong = [Vec3::ZERO; 8];
+        let mut weak_seen = [Vec3::ZERO; 8];
+        let mut weak_traced = [Vec3::ZERO; 8];
+        let (mut seen, mut total) = ([0.0f32; 8], [0.0f32; 8]);
+        let mut i = 0;
+        for &(j, lanes, weak) in &self.traced {
+            let j = j as usize;
+            for lane in set_bits(lanes) {
+                let c = self.get(j, lane);
+                let visible = !occluded(i);
+                i += 1;
+                if weak {
+                    weak_traced[lane] += c;
+                    if visible {
+                        weak_seen[lane] += c;
+                    }
+                } else {
+                    // (`luminance` holds the rows only after `cull`; `select_all` marks no
+                    // row weak, and α is then unused.)
+                    let y = self.luminance.get(j).map_or(0.0, |y| y[lane]);
+                    total[lane] += y;
+                    if visible {
+                        strong[lane] += c;
+                        seen[lane] += y;
+                    }
+                }
+            }
+        }
+        const MARGIN: f32 = 1.0 - 1.0 / 1024.0;
+        let (w, bound) = (&self.weak_sum, &self.weak_bound);
+        std::array::from_fn(|l| {
+            // 0 where no strong row was traced (0/0) or a luminance is not finite.
+            let share = seen[l] / total[l];
+            let mut alpha = if (0.0..=1.0).contains(&share) {
+                share
+            } else {
+                0.0
+            };
+            let w_l = Vec3::new(w[0][l], w[1][l], w[2][l]);
+            let reach = Vec3::new(bound[0][l], bound[1][l], bound[2][l]) - w_l;
+            for k in 0..3 {
+                let floor = strong[l][k] * MARGIN;
+                if reach[k] > 0.0 && alpha * reach[k] > floor {
+                    alpha = floor / reach[k];
+                }
+            }
+            strong[l] + weak_seen[l] + alpha * (w_l - weak_traced[l])
+        })
     }
 
     /// Shadow-ray culling, unbiased, a row at a time. With Y_jl the luminance of row j's term
@@ -261,20 +344,25 @@ impl ContributionTable {
     /// the row keeps a kept VPL's shadow rays one coherent packet from the 8 neighbouring
     /// receivers (per-lane decisions scattered them over packets of mixed VPLs, and Embree's
     /// time per ray rose with it; docs/performance.md, "Fifth round"). Relative to C_l, the
-    /// image does not change with the scene's units or the lights' power. The k-th weak row
-    /// decides by u_k = frac(u + k·φ⁻¹), u uniform: each u_k is uniform, and together they are
-    /// stratified. A row with a live term that is non-finite or of luminance 0 (underflow), or
-    /// at a lane whose sum is not finite, is always traced.
+    /// image does not change with the scene's units or the lights' power. The weak rows decide
+    /// by systematic sampling: with P_j the sum of the weak rows' p up to and including row j,
+    /// row j is kept when an integer lies in (P_{j−1} + u, P_j + u], u uniform, which has
+    /// probability p_j (p_j < 1), and the number kept is ⌊P + u⌋, never more than ⌊P + 1⌋.
+    /// (Against the golden-ratio decisions u_j = frac(u + j·φ⁻¹) used before, with the same
+    /// rows traced on average, the Cornell box's seed variance fell 3 %: docs/performance.md,
+    /// "Ninth round".) That count times the largest c/p of each lane bounds what the kept
+    /// weak rows can give it (`weak_bound`, for [`ContributionTable::sums`]). A row with a live
+    /// term that is non-finite or of luminance 0 (underflow), or at a lane whose sum is not
+    /// finite, is always traced.
     #[inline(always)]
     pub fn cull(&mut self, t: f32, u: f32) {
-        const GOLDEN: f32 = 0.618_034;
         // Lane-parallel (the AVX2 build runs each row 8 wide); plain loops and selects, because
         // an iterator adapter's `fold` can stay out of line, outside the AVX2 code, and a
         // short-circuit `&&` is a branch per lane. Each row's luminance is computed once.
         self.luminance.clear();
         // Written by index, then cut to length: a `push` in the decision loop kept the
         // compiler from running its lane loops 8 wide.
-        self.traced.resize(self.live.len(), (0, 0));
+        self.traced.resize(self.live.len(), (0, 0, false));
         let mut traced = 0;
         let mut threshold = [0.0f32; 8];
         for (live, value) in self.live.iter().zip(&self.value) {
@@ -298,7 +386,10 @@ impl ContributionTable {
         }
         // 1/(t·C_l): finite wherever a term is weak (0 < Y < t·C_l).
         let inverse: [f32; 8] = std::array::from_fn(|l| 1.0 / threshold[l]);
-        let mut k = 0u32;
+        let mut weak_sum = [[0.0f32; 8]; 3];
+        // The largest c/p of each lane and channel over the weak rows.
+        let mut largest = [[0.0f32; 8]; 3];
+        let mut cumulative = 0.0f32;
         for (j, ((live, value), y)) in self
             .live
             .iter_mut()
@@ -328,25 +419,43 @@ impl ContributionTable {
             }
             let p = max8(q);
             if !(p < 1.0) {
-                self.traced[traced] = (j as u32, live_bits); // a strong term
+                self.traced[traced] = (j as u32, live_bits, false); // a strong term
                 traced += 1;
                 continue;
             }
-            let u_k = (u + k as f32 * GOLDEN).fract();
-            k += 1;
-            if u_k < p {
-                let scale = 1.0 / p;
+            let scale = 1.0 / p;
+            for ((sum, most), channel) in weak_sum.iter_mut().zip(&mut largest).zip(value.iter()) {
+                for l in 0..8 {
+                    // A select, as above: a lane without a term may hold a NaN.
+                    let c = if live[l] { channel[l] } else { 0.0 };
+                    sum[l] += c;
+                    let weighted = c * scale;
+                    most[l] = if weighted > most[l] {
+                        weighted
+                    } else {
+                        most[l]
+                    };
+                }
+            }
+            let before = (cumulative + u).floor();
+            cumulative += p;
+            if (cumulative + u).floor() > before {
                 for channel in value.iter_mut() {
                     for c in channel.iter_mut() {
                         *c *= scale;
                     }
                 }
-                self.traced[traced] = (j as u32, live_bits);
+                self.traced[traced] = (j as u32, live_bits, true);
                 traced += 1;
             } else {
                 *live = [false; 8];
             }
         }
         self.traced.truncate(traced);
+        self.weak_sum = weak_sum;
+        // ⌊P + u⌋ ≤ ⌊P + 1⌋ rows kept, also in floating point (u < 1 and rounding is
+        // monotone), each giving a lane at most its largest c/p.
+        let kept = (cumulative + 1.0).floor();
+        self.weak_bound = largest.map(|channel| channel.map(|m| m * kept));
     }
 }

@@ -31,12 +31,18 @@
 //!   passes moves from 0.00478 to 0.00483; at 48 paths, 4, 8 and 16 emitter VPLs per pass give
 //!   0.00411, 0.00392 and 0.00388: the direct light is a small part of the noise. (Both before
 //!   the light paths' emission direction moved to dimensions 0, 1.)
-//! - **24 light paths per camera sample, the weak VPLs culled** (N = 192, S = 8, t = 0.05):
+//! - **24 light paths per camera sample, the weak VPLs culled** (N = 192, S = 8, t = 0.2):
 //!   every VPL's unoccluded term is cheap (8 lanes at once), its shadow rays are not, so the
 //!   gather evaluates four times the VPLs of the earlier default (6 per sample, no culling) and
 //!   traces a weak one in proportion to what it gives the octet (`ContributionTable::cull`).
 //!   More VPLs per pass only paid once the bound was raised with them (below); 96 paths with
 //!   (5/D)² had been the default before (docs/performance.md, "Fifth round" and "Sixth round").
+//! - **Culling as a control variate, at t = 0.2** (`ContributionTable::sums`): the weak rows'
+//!   roulette estimates Σ c (V − α) around α W, α the receiver's strong rows' visible share, so
+//!   the weak VPLs a receiver sees cost little noise, and the weak rows decide by systematic
+//!   sampling. That made a threshold four times the earlier 0.05 pay: 61 % fewer shadow rays on
+//!   the Cornell box for 9 % more variance at equal passes, where the plain roulette at 0.2
+//!   had 44 % more (docs/performance.md, "Ninth round", with the other scenes).
 //! - **The automatic bound** b = (10 / D)², D the scene's bounding-box diagonal: residual rays
 //!   are at most D/10 long. G scales as 1/length², so b scales with the scene, and a scaled scene
 //!   renders the same image (tested). A larger b moves part of the estimate from path-traced
@@ -62,7 +68,7 @@
 //! | `vpl_paths` | light paths per pass (N)                             | 192              |
 //! | `direct_vpls` | emitter VPLs per pass (N_e), the direct light      | S                |
 //! | `subsets`   | camera samples per pixel per pass = VPL subsets (S)  | 8                |
-//! | `shadow_cull` | culling threshold T relative to each receiver's VPL sum, decided per VPL of the octet (`ContributionTable::cull`) | 0.05 |
+//! | `shadow_cull` | culling threshold T relative to each receiver's VPL sum, decided per VPL of the octet (`ContributionTable::cull`) | 0.2 |
 //!
 //! A render bounded by time alone takes passes of S = 2, N = 48 (`crate::render::ir_settings`).
 
@@ -93,7 +99,7 @@ pub const DEFAULT_VPL_PATHS: u32 = 192;
 /// Default camera samples per pixel per pass (= VPL subsets).
 pub const DEFAULT_SUBSETS: u32 = 8;
 /// Default shadow-ray culling threshold, relative to each receiver's unoccluded VPL sum.
-pub const DEFAULT_SHADOW_CULL: f32 = 0.05;
+pub const DEFAULT_SHADOW_CULL: f32 = 0.2;
 
 /// How the weak singularity is treated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -901,7 +907,6 @@ impl InstantRadiosity {
         (table, segments): &mut GatherScratch,
         counts: &mut RayCounts,
     ) -> [Vec3; LANES] {
-        let mut sums = [Vec3::ZERO; LANES];
         let mut receivers: [Option<Receiver>; LANES] = [None; LANES];
         // Diffuse receivers, whose uniform-VPL contributions are computed lane-parallel.
         let mut lanes = ReceiverLanes::default();
@@ -926,7 +931,7 @@ impl InstantRadiosity {
             }
         }
         if !any {
-            return sums;
+            return [Vec3::ZERO; LANES];
         }
         // ---- every unoccluded contribution: a row per VPL, a lane per receiver --------------
         let vpls = pass.subset(subset);
@@ -984,15 +989,7 @@ impl InstantRadiosity {
         }
         counts.shadow += segments.len() as u64;
         scene.occlude_segments(segments);
-        let mut i = 0;
-        for (j, lanes) in table.traced() {
-            for lane in set_bits(lanes) {
-                if !segments.occluded(i) {
-                    sums[lane] += table.get(j, lane);
-                }
-                i += 1;
-            }
-        }
+        let mut sums = table.sums(|i| segments.occluded(i));
         let scale = pass.subsets() as f32;
         for s in &mut sums {
             *s *= scale;
@@ -1332,6 +1329,121 @@ mod tests {
             per_gather > 8.0 && per_gather < 9.0,
             "{per_gather} rays per gather"
         );
+    }
+
+    /// Culls `table` (threshold `t`) at each culling number of a fine grid, resolves it with
+    /// lane l seeing row j's VPL when `seen(j, l)`, and returns each of lanes 0–3's mean
+    /// against its Σ c V (the largest relative difference), the smallest channel of any
+    /// estimate, and lane 0's variance (green) with the control variate and with the plain
+    /// roulette's Σ_kept c V / p.
+    fn control_variate_over_u(
+        table: &ContributionTable,
+        t: f32,
+        seen: impl Fn(usize, usize) -> bool + Copy,
+    ) -> (f64, f32, f64, f64) {
+        let rows = table.live.len();
+        let expected: Vec<glam::DVec3> = (0..4)
+            .map(|l| {
+                (0..rows)
+                    .filter(|&j| table.live[j][l] && seen(j, l))
+                    .map(|j| table.get(j, l).as_dvec3())
+                    .sum()
+            })
+            .collect();
+        let n = 20_000;
+        let mut mean = [glam::DVec3::ZERO; 4];
+        let mut smallest = f32::INFINITY;
+        let [mut square, mut plain_mean, mut plain_square] = [0.0f64; 3];
+        for i in 0..n {
+            let mut kept = ContributionTable::default();
+            for (&live, &value) in table.live.iter().zip(&table.value) {
+                kept.push(live, value);
+            }
+            kept.cull(t, (i as f32 + 0.5) / n as f32);
+            let occluded: Vec<bool> = kept
+                .traced()
+                .flat_map(|(j, lanes)| set_bits(lanes).map(move |l| !seen(j, l)))
+                .collect();
+            let sums = kept.sums(|i| occluded[i]);
+            for l in 0..4 {
+                smallest = smallest.min(sums[l].min_element());
+                mean[l] += sums[l].as_dvec3() / n as f64;
+            }
+            let plain: f64 = kept
+                .traced()
+                .filter(|&(j, lanes)| lanes & 1 != 0 && seen(j, 0))
+                .map(|(j, _)| kept.get(j, 0).y as f64)
+                .sum();
+            square += (sums[0].y as f64).powi(2) / n as f64;
+            plain_mean += plain / n as f64;
+            plain_square += plain * plain / n as f64;
+        }
+        let scale = expected.iter().map(|e| e.max_element()).fold(0.0, f64::max);
+        let error = (0..4)
+            .map(|l| (mean[l] - expected[l]).abs().max_element() / scale)
+            .fold(0.0, f64::max);
+        (
+            error,
+            smallest,
+            square - mean[0].y * mean[0].y,
+            plain_square - plain_mean * plain_mean,
+        )
+    }
+
+    /// 40 rows for lanes 0–3: row 0 strong in every lane (`strong(l)`), the others weak terms
+    /// of five sizes.
+    fn table_of_weak_rows(strong: impl Fn(usize) -> Vec3) -> ContributionTable {
+        let mut table = ContributionTable::default();
+        for j in 0..40 {
+            let mut live = [false; LANES];
+            let mut value = [[0.0f32; LANES]; 3];
+            for l in 0..4 {
+                let c = if j == 0 {
+                    strong(l)
+                } else {
+                    Vec3::new(0.02, 0.05, 0.01) * (1.0 + (j * 7 % 5) as f32)
+                };
+                live[l] = true;
+                (value[0][l], value[1][l], value[2][l]) = (c.x, c.y, c.z);
+            }
+            table.push(live, value);
+        }
+        table
+    }
+
+    #[test]
+    fn culling_as_a_control_variate_keeps_the_mean_and_is_never_negative() {
+        // Lane 0 sees every VPL, lane 1 only the strong one (α = 1, every kept weak ray
+        // blocked: where the estimate could go negative), lane 2 every third, lane 3 none
+        // (α = 0, the plain roulette). Threshold 0.2, the weak rows 3/4 of each lane's sum.
+        let seen = |j: usize, l: usize| match l {
+            0 => true,
+            1 => j == 0,
+            2 => j % 3 == 0,
+            _ => false,
+        };
+        // Equal lanes: a kept weak row gives every lane t·C, so the bound is tight, α = 1 is
+        // kept, and lane 0, which sees its VPLs, has next to no variance from the roulette.
+        let equal = table_of_weak_rows(|_| Vec3::new(2.0, 1.5, 1.0));
+        let (error, smallest, variance, plain) = control_variate_over_u(&equal, 0.2, seen);
+        assert!(error < 2e-3, "mean off by {error} of the largest sum");
+        assert!(smallest >= 0.0, "an estimate of {smallest}");
+        assert!(
+            plain > 0.01 && variance < 1e-3 * plain,
+            "lane 0 sees its VPLs: variance {variance} against the plain roulette's {plain}"
+        );
+        // Lane 1's strong term small (its row strong through the other lanes): unbounded,
+        // α = 1 would give it negative estimates; the bound lowers α, the mean stays.
+        let small = table_of_weak_rows(|l| {
+            if l == 1 {
+                Vec3::new(0.1, 0.05, 0.08)
+            } else {
+                Vec3::new(2.0, 1.5, 1.0)
+            }
+        });
+        let (error, smallest, _, _) = control_variate_over_u(&small, 0.2, seen);
+        assert!(error < 2e-3, "mean off by {error} of the largest sum");
+        assert!(smallest >= 0.0, "an estimate of {smallest}");
     }
 
     #[test]
