@@ -424,16 +424,19 @@ impl ContributionTable {
                 continue;
             }
             let scale = 1.0 / p;
-            for ((sum, most), channel) in weak_sum.iter_mut().zip(&mut largest).zip(value.iter()) {
+            // The live mask on the bits, as for q: a lane without a term may hold a NaN, and a
+            // select on `live[l]` ran this loop a lane at a time, with a branch per lane
+            // (docs/performance.md, "Ninth round").
+            let mask: [u32; 8] = std::array::from_fn(|l| u32::from(live[l]).wrapping_neg());
+            for k in 0..3 {
                 for l in 0..8 {
-                    // A select, as above: a lane without a term may hold a NaN.
-                    let c = if live[l] { channel[l] } else { 0.0 };
-                    sum[l] += c;
+                    let c = f32::from_bits(value[k][l].to_bits() & mask[l]);
+                    weak_sum[k][l] += c;
                     let weighted = c * scale;
-                    most[l] = if weighted > most[l] {
+                    largest[k][l] = if weighted > largest[k][l] {
                         weighted
                     } else {
-                        most[l]
+                        largest[k][l]
                     };
                 }
             }
