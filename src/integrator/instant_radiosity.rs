@@ -55,8 +55,9 @@
 //!   cornell-glossy, whose glossy VPLs are computed a lane at a time. (10/D)² with
 //!   96 paths loses on the diffuse scenes (1.09–1.17); 384 paths (and 32 emitter VPLs) win more
 //!   on them (0.52–0.79) and lose 1.41 on caustics-glass; more emitter VPLs or another culling
-//!   threshold (0.03, 0.08) do not pay. (At 48 paths, b = (5/D)² had the least equal-time error on
-//!   the Cornell box, 3.4e-3 against 3.9e-3 for (10/D)².)
+//!   threshold (0.03, 0.08) did not pay (with the plain roulette of then; see the culling item
+//!   above). (At 48 paths, b = (5/D)² had the least equal-time error on the Cornell box,
+//!   3.4e-3 against 3.9e-3 for (10/D)².)
 //! - **Left out where the scene does not need it**: no residual rays when b = ∞, no caustic
 //!   splatting without specular materials, no shadow ray for a VPL whose contribution is exactly
 //!   zero (back-facing, behind the light, outside a spot cone).
