@@ -194,7 +194,7 @@ fn max8(q: [f32; 8]) -> f32 {
 /// The unoccluded VPL contributions of one gather: a row per VPL of the subset, in subset
 /// order, and in each row a lane per receiver, structure of arrays. A receiver sums its row
 /// entries in row order, whatever packets their shadow rays share.
-#[derive(Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub(super) struct ContributionTable {
     /// c = L_j f min{G, b} by row, channel and lane (divided by p where culling kept it).
     pub value: Vec<[[f32; 8]; 3]>,

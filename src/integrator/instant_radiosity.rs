@@ -1297,10 +1297,7 @@ mod tests {
         let n = 20_000;
         let (mut mean0, mut mean5, mut traced) = (glam::DVec3::ZERO, glam::DVec3::ZERO, 0usize);
         for i in 0..n {
-            let mut kept = ContributionTable::default();
-            for (&live, &value) in table.live.iter().zip(&table.value) {
-                kept.push(live, value);
-            }
+            let mut kept = table.clone();
             kept.cull(ir.shadow_cull, (i as f32 + 0.5) / n as f32);
             for (before, after) in table.live.iter().zip(&kept.live) {
                 assert!(
@@ -1356,10 +1353,7 @@ mod tests {
         let mut smallest = f32::INFINITY;
         let [mut square, mut plain_mean, mut plain_square] = [0.0f64; 3];
         for i in 0..n {
-            let mut kept = ContributionTable::default();
-            for (&live, &value) in table.live.iter().zip(&table.value) {
-                kept.push(live, value);
-            }
+            let mut kept = table.clone();
             kept.cull(t, (i as f32 + 0.5) / n as f32);
             let occluded: Vec<bool> = kept
                 .traced()
