@@ -72,7 +72,9 @@ def main(argv=None):
     w, h = scene.resolution
     work = peer.ROOT / "target" / "peer" / "scenes" / f"{scene.name}-{w}x{h}"
     xml, digest = mitsuba_scene.write(scene, work)
-    m = peer.Mitsuba(xml, args.threads)
+    # Mitsuba only reads images and renders the (cached) reference here, untimed. Dr.Jit with a
+    # pool of one thread hangs in the first Bitmap read (seen with --threads 1), so it keeps two.
+    m = peer.Mitsuba(xml, max(args.threads, 2))
     keep = ~m.emitter_mask()
     refs = peer.ROOT / "target" / "peer" / "references"
     refs.mkdir(parents=True, exist_ok=True)

@@ -268,6 +268,13 @@ pub fn render_command(args: RenderArgs) -> Result<ExitCode> {
         s.rays_per_second() * 1e-6,
         s.threads
     );
+    if s.rays.residual_skipped > 0 {
+        eprintln!(
+            "  residual rays: {:.2} M traced, {:.2} M left out (nothing within their range)",
+            s.rays.residual as f64 * 1e-6,
+            s.rays.residual_skipped as f64 * 1e-6
+        );
+    }
     eprintln!(
         "  fireflies: {} pixel values >= 2^{} x their pass median (at most {} in one pass)",
         s.fireflies,

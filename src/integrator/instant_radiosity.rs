@@ -76,6 +76,7 @@
 use super::gather::{
     set_bits, uniform_contribution, uniform_contributions, ContributionTable, ReceiverLanes,
 };
+use super::residual_reach::ResidualReach;
 use super::{contributes, IrSettings, RayCounts};
 use crate::camera::Camera;
 use crate::embree::SegmentPackets;
@@ -168,6 +169,9 @@ pub struct InstantRadiosity {
     caustics: CausticMis,
     /// Shadow-ray culling threshold t, relative to each receiver's unoccluded VPL sum (0: off).
     shadow_cull: f32,
+    /// Where residual rays cannot hit anything (no grid where one would not pay, or where
+    /// residual rays gather chains and so are not bounded by the range).
+    reach: Option<std::sync::Arc<ResidualReach>>,
 }
 
 /// How the current camera-path vertex was reached: what its contributions are weighted by.
@@ -229,6 +233,8 @@ struct CameraPath {
     live: bool,
     /// Residual (connectable-lobe) rays traced.
     residual: u64,
+    /// Residual rays not traced: nothing within their range ([`ResidualReach`]).
+    residual_skipped: u64,
 }
 
 impl CameraPath {
@@ -242,6 +248,7 @@ impl CameraPath {
             ray: ray.copied().unwrap_or(Ray::new(Vec3::ZERO, Vec3::Z)),
             live: ray.is_some(),
             residual: 0,
+            residual_skipped: 0,
         }
     }
 }
@@ -371,6 +378,19 @@ impl InstantRadiosity {
         };
         let split = LobeSplit { near_specular };
         let chains = scene.materials().iter().any(|m| split.has_chain(&m.bsdf));
+        // Without chain lobes every residual ray is bounded by its range (`leave`).
+        let reach = (bounding == Bounding::Compensated && bound.is_finite() && !chains)
+            .then(|| {
+                let mesh = scene.mesh();
+                ResidualReach::new(
+                    &mesh.positions,
+                    mesh.normals.as_deref(),
+                    &mesh.triangles,
+                    (1.0 / bound).sqrt(),
+                )
+            })
+            .flatten()
+            .map(std::sync::Arc::new);
         let mut strategy = ir.caustics.unwrap_or(CausticStrategy::Mis);
         let (w, h) = resolution;
         let mut light_paths = (caustic_density as f64 * w as f64 * h as f64).ceil() as u64;
@@ -396,6 +416,7 @@ impl InstantRadiosity {
                 light_paths: light_paths.min(u32::MAX as u64) as u32,
             },
             shadow_cull,
+            reach,
         })
     }
 
@@ -477,9 +498,19 @@ impl InstantRadiosity {
             bound,
             cull,
             match (self.bounding, self.compensates()) {
-                (Bounding::Compensated, true) => "bounded + residual rays (unbiased)",
-                (Bounding::Clamped, _) => "bounded only (biased)",
-                _ => "unbounded",
+                (Bounding::Compensated, true) => match &self.reach {
+                    Some(reach) => {
+                        let (set, all) = reach.missing_texels();
+                        format!(
+                            "bounded + residual rays (unbiased; none where nothing lies within \
+                             range: {:.0} % of {all} texels)",
+                            100.0 * set as f64 / all.max(1) as f64
+                        )
+                    }
+                    None => "bounded + residual rays (unbiased)".to_string(),
+                },
+                (Bounding::Clamped, _) => "bounded only (biased)".to_string(),
+                _ => "unbounded".to_string(),
             },
             chains
         )
@@ -660,6 +691,7 @@ impl InstantRadiosity {
                             counts.capped_paths += 1;
                         }
                         counts.residual += path.residual;
+                        counts.residual_skipped += path.residual_skipped;
                         *r += path.residual;
                         *o = path.total;
                     }
@@ -744,6 +776,14 @@ impl InstantRadiosity {
             return false;
         }
         let (v, bsdf, wo, w) = (&vertex.hit, &vertex.bsdf, vertex.wo, &vertex.weights);
+        // A residual ray that can hit nothing within its range adds exactly 0: not traced, and
+        // its sample values not drawn (they are fixed dimensions, so no other value moves).
+        if let Some(reach) = &self.reach {
+            if reach.misses_everything(v.triangle, v.p, wo.dot(v.ng) >= 0.0) {
+                path.residual_skipped += 1;
+                return false;
+            }
+        }
         let (u_lobe, u_dir) = vertex_samples(stream, depth, bsdf.sample_inputs());
         let frame = Frame::from_normal(v.ns);
         let wo_local = frame.to_local(wo);
@@ -1531,6 +1571,50 @@ mod tests {
             compared > 10_000 && contributing > 1000,
             "{compared} pairs, {contributing} contributing"
         );
+    }
+
+    #[test]
+    fn residual_rays_left_out_where_nothing_is_in_reach_change_no_bit() {
+        // The Cornell box at 32², two passes of 8 camera samples: with the precomputed answers
+        // (`ResidualReach`) and without, every pixel value is bitwise the same, and the rays
+        // left out are exactly the ones no longer traced.
+        let (scene, ir) = cornell(Bounding::Compensated, None);
+        assert!(ir.reach.is_some());
+        let mut without = ir.clone();
+        without.reach = None;
+        let (w, h) = (32u32, 32u32);
+        let sampler = Sampler::new(crate::sampling::SamplerKind::Sobol, 5, (w, h));
+        let camera = Camera::new(scene.camera(), w, h).unwrap();
+        let (mut with_counts, mut without_counts) = (RayCounts::default(), RayCounts::default());
+        for pass_index in 0..2u64 {
+            let pass = ir.prepare_pass(&scene, &sampler, &camera, pass_index);
+            for i in 0..w * h {
+                let (x, y) = (i % w, i / w);
+                for sample in 0..ir.samples_per_pass() {
+                    let index = pass_index as u32 * ir.samples_per_pass() + sample;
+                    let ray = camera.generate_ray(glam::Vec2::new(x as f32 + 0.5, y as f32 + 0.5));
+                    let radiance = |ir: &InstantRadiosity, counts: &mut RayCounts| {
+                        let mut stream = sampler.pixel_sample(x, y, index);
+                        ir.radiance(&scene, &pass, sample as usize, ray, &mut stream, counts)
+                    };
+                    let a = radiance(&ir, &mut with_counts);
+                    let b = radiance(&without, &mut without_counts);
+                    assert_eq!(
+                        a.to_array().map(f32::to_bits),
+                        b.to_array().map(f32::to_bits)
+                    );
+                }
+            }
+        }
+        let left_out = with_counts.residual_skipped;
+        assert!(
+            left_out * 5 > without_counts.residual,
+            "{left_out} of {without_counts:?}"
+        );
+        assert_eq!(without_counts.residual_skipped, 0);
+        assert_eq!(with_counts.residual + left_out, without_counts.residual);
+        assert_eq!(with_counts.closest + left_out, without_counts.closest);
+        assert_eq!(with_counts.shadow, without_counts.shadow);
     }
 
     #[test]

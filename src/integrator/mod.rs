@@ -7,6 +7,7 @@
 mod gather;
 pub mod instant_radiosity;
 mod path;
+mod residual_reach;
 
 pub use instant_radiosity::{Bounding, InstantRadiosity, LANES};
 pub use path::{power_heuristic, PathTracer};
@@ -68,6 +69,9 @@ pub struct RayCounts {
     pub shadow: u64,
     /// Residual (compensation) rays, counted in `closest` too.
     pub residual: u64,
+    /// Residual rays left out because nothing lay within their range (not traced, not counted
+    /// above).
+    pub residual_skipped: u64,
     /// Paths cut by the safety cap on path length (should stay 0; reported, never hidden).
     pub capped_paths: u64,
     /// Samples that were NaN, infinite or negative (kept in the film, so they show; must stay 0).
@@ -80,6 +84,7 @@ impl RayCounts {
         self.closest += o.closest;
         self.shadow += o.shadow;
         self.residual += o.residual;
+        self.residual_skipped += o.residual_skipped;
         self.capped_paths += o.capped_paths;
         self.invalid_samples += o.invalid_samples;
     }
