@@ -58,7 +58,9 @@
 //!   threshold (0.03, 0.08) did not pay (with the plain roulette of then; see the culling item
 //!   above). (At 48 paths, b = (5/D)² had the least equal-time error on the Cornell box,
 //!   3.4e-3 against 3.9e-3 for (10/D)².)
-//! - **Left out where the scene does not need it**: no residual rays when b = ∞, no caustic
+//! - **Left out where the scene does not need it**: no residual ray from a receiver that nothing
+//!   lies within reach of (`ResidualReach`: a precomputed bit per texel of each flat triangle;
+//!   bitwise the same image), no residual rays when b = ∞, no caustic
 //!   splatting without specular materials, no shadow ray for a VPL whose contribution is exactly
 //!   zero (back-facing, behind the light, outside a spot cone).
 //!
