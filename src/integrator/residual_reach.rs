@@ -52,7 +52,7 @@ const MAX_TRIANGLES: usize = 1 << 18;
 const MAX_TESTS: u64 = 1 << 23;
 const MAX_TEXELS_PER_EDGE: f32 = 64.0;
 /// Texels per range r along a triangle edge. At 16 the Cornell box 256² leaves out 0.84 M of
-/// 2.02 M residual rays instead of 0.78 M, but the build's 100 M instructions (against 25 M)
+/// 2.02 M residual rays instead of 0.78 M, but the build's 122 M instructions (against 32 M)
 /// outweigh that on a 128², 8-pass render (callgrind 2 027.8 M against 1 930.6 M in all).
 const TEXELS_PER_RANGE: f32 = 8.0;
 /// A cell's count when it is near more than [`MAX_LISTED`] triangles.
