@@ -12,8 +12,8 @@
 //! z = (p − y)·n_s ≥ t³/r²,  ‖p − c‖² = t² − 2hrz + h²r² ≤ t² − 2h t³/r + h²r², whose maximum over
 //! t is r²/(27h²) + h²r² = 2h²r² exactly when h⁴ = 1/27 (the smallest such ball). So a triangle
 //! is out of reach when it lies on or behind the plane (max over its vertices of (v − y)·n ≤ 0),
-//! or when its bounding box misses the lobe balls on the front side (the one along −n_s only
-//! where n_s is not n). A grid lists for each cell the triangles whose bounding box comes within
+//! or when its bounding box misses the lobe balls on the front side (on a flat-shaded triangle,
+//! the only kind answered here, n_s = ±n and that is one ball). A grid lists for each cell the triangles whose bounding box comes within
 //! r of it; when each listed triangle is out of reach, every residual ray from y misses, and the
 //! residual estimate max{G − b, 0}/G · … is exactly 0 there: such rays are not traced, and the
 //! image is bitwise the same (tested).
@@ -23,19 +23,21 @@
 //! side), set when every receiver in the texel misses everything (the lobe balls grown by the
 //! texel's circumradius, against the triangles the cells around the texel list). Asking the
 //! cells at each receiver cost about 300 instructions, as much as it saved (callgrind, Cornell
-//! box 128²); the raster costs about 20. Triangles with vertex normals (n_s varying across them)
-//! get no raster: their rays are traced.
+//! box 128²); the raster's query is a bit lookup. Triangles with vertex normals (n_s varying
+//! across them) get no raster: their rays are traced.
 //!
-//! Why: residual rays are one closest-hit query per receiver, and on the Cornell box they took
-//! 30 % of a render (docs/performance.md, "Tenth round") while most of them leave the middle of
-//! a wall, where only the wall itself lies within r. Where the answer is not cheap (a cell with
-//! more than [`MAX_LISTED`] triangles, a grid that would need too many insertions: large meshes,
-//! or a bound so small that r spans the scene) the grid says "may hit" and the ray is traced.
+//! Why: residual rays are one closest-hit query per receiver, 26 % of the instructions of a
+//! Cornell box render (docs/performance.md, "Tenth round"), and most of them leave the middle of
+//! a wall, where only the wall itself lies within reach. Where the answer is not cheap (a cell
+//! near more than [`MAX_LISTED`] triangles, a build over its budgets: meshes of more than 2¹⁸
+//! triangles, or a bound so small that r spans the scene) the answer is "may hit" and the ray
+//! is traced.
 //!
-//! "On the plane" allows a tolerance δ of about 8 ULPs of the scene's largest coordinate, for the
-//! rounding of y (interpolated on its triangle) and of the dot products; the ray origin's offset
-//! (`crate::geometry::offset_ray_origin`, 256 ULPs) is larger. A triangle that rises less than δ
-//! in front of y's plane (coincident, z-fighting geometry) counts as on it.
+//! "On the plane" allows a tolerance δ = 8 ε × the scene's largest coordinate (about 10⁻⁶ of its
+//! size), for the rounding of y (interpolated on its triangle) and of the dot products, so a
+//! triangle that rises less than δ in front of y's plane counts as on it: rays that would graze
+//! into coincident, z-fighting geometry that close are left out. Everywhere else the answer is
+//! exact.
 
 use glam::{UVec3, Vec2, Vec3};
 
