@@ -223,12 +223,9 @@ pub fn render_command(args: RenderArgs) -> Result<ExitCode> {
         write_png_preview(&output.with_extension("png"), &image)?;
     }
     if let Some(path) = &args.residual_map {
-        // Every camera vertex traces one short residual ray per sample; the map shows the excess
-        // over that floor (the median pixel), where the recursion in corners and creases spends
-        // its rays.
-        let mut sorted = result.residual_rays.clone();
-        sorted.sort_unstable();
-        let min = sorted.get(sorted.len() / 2).copied().unwrap_or(0);
+        // Black where the fewest rays were traced (none where nothing lies within their range,
+        // `ResidualReach`), white where the most: the recursion in corners and creases.
+        let min = result.residual_rays.iter().copied().min().unwrap_or(0);
         let max = result.residual_rays.iter().copied().max().unwrap_or(0);
         let span = (max - min).max(1) as f32;
         let map = radiant::film::Image::from_fn(result.film.width(), result.film.height(), |i| {
