@@ -233,8 +233,7 @@ pub fn render_command(args: RenderArgs) -> Result<ExitCode> {
         });
         write_png_preview(path, &map)?;
         eprintln!(
-            "  residual rays: {} in all, {min} to {max} per pixel; map (black {min}, white {max}) in {}",
-            result.stats.rays.residual,
+            "  residual-ray map: {min} to {max} rays per pixel (black to white) in {}",
             path.display()
         );
     }
@@ -265,7 +264,7 @@ pub fn render_command(args: RenderArgs) -> Result<ExitCode> {
         s.rays_per_second() * 1e-6,
         s.threads
     );
-    if s.rays.residual_skipped > 0 {
+    if s.rays.residual + s.rays.residual_skipped > 0 {
         eprintln!(
             "  residual rays: {:.2} M traced, {:.2} M left out (nothing within their range)",
             s.rays.residual as f64 * 1e-6,

@@ -173,7 +173,7 @@ pub struct InstantRadiosity {
     shadow_cull: f32,
     /// Where residual rays cannot hit anything (no grid where one would not pay, or where
     /// residual rays gather chains and so are not bounded by the range).
-    reach: Option<std::sync::Arc<ResidualReach>>,
+    reach: Option<ResidualReach>,
 }
 
 /// How the current camera-path vertex was reached: what its contributions are weighted by.
@@ -391,8 +391,7 @@ impl InstantRadiosity {
                     (1.0 / bound).sqrt(),
                 )
             })
-            .flatten()
-            .map(std::sync::Arc::new);
+            .flatten();
         let mut strategy = ir.caustics.unwrap_or(CausticStrategy::Mis);
         let (w, h) = resolution;
         let mut light_paths = (caustic_density as f64 * w as f64 * h as f64).ceil() as u64;

@@ -50,7 +50,8 @@ const MAX_INSERTIONS: u64 = 1 << 23;
 /// Triangles at most (each covers at least one cell and one texel; beyond, the build's memory
 /// and time are not worth it: no answers).
 const MAX_TRIANGLES: usize = 1 << 18;
-/// Texel-triangle tests the build may make, and texels per raster edge at most.
+/// Texel-triangle tests the build may make, estimated as texels × [`MAX_LISTED`], and texels per
+/// raster edge at most.
 const MAX_TESTS: u64 = 1 << 23;
 const MAX_TEXELS_PER_EDGE: f32 = 64.0;
 /// Texels per range r along a triangle edge. At 16 the Cornell box 256² leaves out 0.84 M of
@@ -239,11 +240,15 @@ impl ResidualReach {
 
         // The rasters' layout first, so the build's cost is known before it starts.
         let mut rasters: Vec<Option<Raster>> = Vec::with_capacity(vertices.len());
+        // Geometric normals, normalize((p1 − p0) × (p2 − p0)) as the scene's (so "front" is the
+        // side the scene's hits call front).
+        let mut normals_g = Vec::with_capacity(vertices.len());
         let mut bits = 0u64;
         let mut tests = 0u64;
         for (t, v) in vertices.iter().enumerate() {
             let (e1, e2) = (v[1] - v[0], v[2] - v[0]);
             let ng = e1.cross(e2).normalize_or_zero();
+            normals_g.push(ng);
             let flat = match normals {
                 None => true,
                 Some(n) => triangles[t]
@@ -279,38 +284,29 @@ impl ResidualReach {
             let Some(raster) = raster else { continue };
             let v = &vertices[t];
             let (e1, e2) = (v[1] - v[0], v[2] - v[0]);
-            let ng = e1.cross(e2).normalize();
+            let ng = normals_g[t];
             let n_t = raster.texels;
             let step = 1.0 / n_t as f32;
-            // Half the texel's longer diagonal: every point of it is this close to its centre.
+            // Half the texel's longer diagonal: every point of it is this close to its centre,
+            // so the lobe ball of every receiver in it lies in the ball grown by that much.
             let radius = 0.5 * step * (e1 + e2).length().max((e1 - e2).length());
+            let reach = (lobe_radius + radius) * (lobe_radius + radius);
+            // The texel's bounding box is its centre ± this.
+            let half = (e1.abs() + e2.abs()) * (0.5 * step);
+            let sides = [ng, -ng].map(|n| (n, v[0].dot(n)));
             for j in 0..n_t {
                 for i in 0..n_t {
                     // Texels wholly outside the triangle (u + v > 1 throughout) are never asked.
                     if (i + j) as f32 * step > 1.0 {
                         continue;
                     }
-                    let corner = |a: f32, b: f32| v[0] + e1 * (a * step) + e2 * (b * step);
-                    let (i_f, j_f) = (i as f32, j as f32);
-                    let corners = [
-                        corner(i_f, j_f),
-                        corner(i_f + 1.0, j_f),
-                        corner(i_f, j_f + 1.0),
-                        corner(i_f + 1.0, j_f + 1.0),
-                    ];
-                    let centre = corner(i_f + 0.5, j_f + 0.5);
-                    let texel_box = corners.iter().fold(
-                        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-                        |(a, b), c| (a.min(*c), b.max(*c)),
-                    );
-                    if !cells.near(texel_box, &mut near) {
+                    let centre =
+                        v[0] + e1 * ((i as f32 + 0.5) * step) + e2 * ((j as f32 + 0.5) * step);
+                    if !cells.near((centre - half, centre + half), &mut near) {
                         continue;
                     }
-                    for (side, n) in [ng, -ng].into_iter().enumerate() {
-                        // The lobe ball of every receiver of the texel lies in this one.
+                    for (side, &(n, plane)) in sides.iter().enumerate() {
                         let ball = centre + n * lobe_offset;
-                        let reach = (lobe_radius + radius) * (lobe_radius + radius);
-                        let plane = v[0].dot(n);
                         let misses = near.iter().all(|&o| {
                             let w = &vertices[o as usize];
                             let ahead = w[0].dot(n).max(w[1].dot(n)).max(w[2].dot(n)) - plane;
