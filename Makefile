@@ -5,21 +5,25 @@
 render: deps
 	cargo run --release --quiet -- render $(ARGS)
 
-# Run every test (release mode: the tests render): the library's, then the C API's and the
-# Python module's.
+# Run every test (release mode: the tests render): the library's and the C header check's, then
+# the C API's and the Python module's.
 test: deps
-	cargo test --release
+	cargo test --release -p radiant -p radiant-capi-header
 	$(MAKE) --no-print-directory test-c test-python
 
-# The C API (capi/): builds libradiant.so/.a; its tests check the header is current, compile and
-# run the C test program under AddressSanitizer (bitwise against the library) and the C example.
-# The library is built together with the tests (--lib --tests): the tests' dev-dependencies
-# change the features of shared crates, so a plain `cargo build` first compiled radiant a second
-# time for the same tests (a clean run's C API part: 113 s before, 88 s after).
+# The C API (capi/): builds libradiant.so/.a; its tests compile and run the C test program under
+# AddressSanitizer (bitwise against the library) and the C example. It is built together with the
+# Python module's crate: one cargo invocation resolves one set of features for the crates they
+# share, and the Python module's (numpy and PyO3 turn on features of libc, num-traits,
+# rustc-hash) include the C API's, so radiant is compiled once for both and `pip install` below
+# finds it built. Built alone, the C API's radiant differed and was compiled a third time (a
+# clean run: 260 s for the C API's build and 178 s for pip's, against the figures in the commit
+# that made this change).
 .PHONY: test-c test-python
+EMBEDDING_CRATES := -p radiant-capi -p radiant-python --features radiant-python/extension-module
 test-c: deps
-	cargo build --release -p radiant-capi --lib --tests
-	cargo test --release -p radiant-capi
+	cargo build --release $(EMBEDDING_CRATES) --lib --tests
+	cargo test --release $(EMBEDDING_CRATES)
 
 # The Python module (python/), installed as the README says into a venv under target/, where
 # pip also puts pytest and numpy; then pytest (python/tests/: bitwise against the library, the

@@ -2,8 +2,9 @@
 //! plain structs, a status on every call, messages in a caller-provided buffer).
 //!
 //! `include/radiant.h` is generated from this file by cbindgen (`cbindgen.toml` holds its preamble:
-//! ownership, threads, errors); the test `header_is_current` fails when the two differ, and
-//! `RADIANT_BLESS=1 cargo test -p radiant-capi header` rewrites it.
+//! ownership, threads, errors); the test `header_is_current` of `header/` (the crate
+//! `radiant-capi-header`) fails when the two differ, and
+//! `RADIANT_BLESS=1 cargo test -p radiant-capi-header` rewrites it.
 //!
 //! Rules every function here follows:
 //! - **No Rust type crosses the boundary.** Handles are opaque (`RadiantScene`), everything else is
@@ -895,30 +896,6 @@ const _: () = {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn header_is_current() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-        let config = cbindgen::Config::from_file(dir.join("cbindgen.toml")).unwrap();
-        let mut generated = Vec::new();
-        cbindgen::Builder::new()
-            .with_config(config)
-            .with_src(dir.join("src/lib.rs"))
-            .generate()
-            .expect("cbindgen")
-            .write(&mut generated);
-        let path = dir.join("include/radiant.h");
-        if std::env::var_os("RADIANT_BLESS").is_some() {
-            std::fs::write(&path, &generated).unwrap();
-        }
-        let current = std::fs::read(&path).unwrap_or_default();
-        assert!(
-            current == generated,
-            "{} differs from what cbindgen generates from src/lib.rs; regenerate it with \
-             RADIANT_BLESS=1 cargo test -p radiant-capi header",
-            path.display()
-        );
-    }
 
     #[test]
     fn messages_are_cut_at_a_character_boundary_and_terminated() {
