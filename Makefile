@@ -5,25 +5,27 @@
 render: deps
 	cargo run --release --quiet -- render $(ARGS)
 
-# Run every test (release mode: the tests render): the library's and the C header check's, then
-# the C API's and the Python module's.
+# Run every test (release mode: the tests render): the library's, then the C API's and the Python
+# module's.
 test: deps
-	cargo test --release -p radiant -p radiant-capi-header
+	cargo test --release
 	$(MAKE) --no-print-directory test-c test-python
 
 # The C API (capi/): builds libradiant.so/.a; its tests compile and run the C test program under
-# AddressSanitizer (bitwise against the library) and the C example. It is built together with the
-# Python module's crate: one cargo invocation resolves one set of features for the crates they
-# share, and the Python module's (numpy and PyO3 turn on features of libc, num-traits,
-# rustc-hash) include the C API's, so radiant is compiled once for both and `pip install` below
-# finds it built. Built alone, the C API's radiant differed and was compiled a third time (a
-# clean run: 260 s for the C API's build and 178 s for pip's, against the figures in the commit
-# that made this change).
+# AddressSanitizer (bitwise against the library) and the C example. It is built in one cargo
+# invocation with the Python module's crate, and with the feature maturin builds that one with:
+# one invocation resolves one set of features for the crates they share, the Python module's
+# (numpy and PyO3 turn on features of libc, num-traits, rustc-hash) include the C API's, so
+# radiant is compiled once for both and `pip install` below finds it built. Then capi/header/
+# checks that the header is what cbindgen generates, in an invocation of its own (as a
+# dev-dependency of the C API, cbindgen changed the features of serde and others, and radiant was
+# compiled once more).
 .PHONY: test-c test-python
 EMBEDDING_CRATES := -p radiant-capi -p radiant-python --features radiant-python/extension-module
 test-c: deps
 	cargo build --release $(EMBEDDING_CRATES) --lib --tests
 	cargo test --release $(EMBEDDING_CRATES)
+	cargo test --release -p radiant-capi-header
 
 # The Python module (python/), installed as the README says into a venv under target/, where
 # pip also puts pytest and numpy; then pytest (python/tests/: bitwise against the library, the
