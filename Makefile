@@ -19,13 +19,14 @@ test: deps
 # radiant is compiled once for both and `pip install` below finds it built. Then capi/header/
 # checks that the header is what cbindgen generates, in an invocation of its own (as a
 # dev-dependency of the C API, cbindgen changed the features of serde and others, and radiant was
-# compiled once more).
+# compiled once more), unoptimised: it parses one file, and cbindgen's crates built at -O3 took
+# 118 s against 48 s.
 .PHONY: test-c test-python
 EMBEDDING_CRATES := -p radiant-capi -p radiant-python --features radiant-python/extension-module
 test-c: deps
 	cargo build --release $(EMBEDDING_CRATES) --lib --tests
 	cargo test --release $(EMBEDDING_CRATES)
-	cargo test --release -p radiant-capi-header
+	cargo test --profile dev -p radiant-capi-header
 
 # The Python module (python/), installed as the README says into a venv under target/, where
 # pip also puts pytest and numpy; then pytest (python/tests/: bitwise against the library, the
