@@ -174,16 +174,18 @@ pub fn samples_per_pass(settings: &RenderSettings) -> u32 {
 }
 
 /// Camera samples per pixel and light paths of a pass in a render bounded by time alone.
-pub const TIME_LIMITED_PASS: (u32, u32) = (2, 48);
+pub const TIME_LIMITED_PASS: (u32, u32) = (1, 24);
 
 /// The instant-radiosity settings a render uses: `settings.ir`, except that a render bounded by
 /// time alone (no pass count, no pass range) whose pass size was left to the defaults takes
-/// passes a quarter the default size, [`TIME_LIMITED_PASS`]: the same 24 light paths per camera
+/// passes an eighth the default size, [`TIME_LIMITED_PASS`]: the same 24 light paths per camera
 /// sample, so the same estimator per sample, in units small enough that a short budget is not
-/// lost to a pass that does not fit. Measured (docs/performance.md, Cornell box 256², Mitsuba
-/// 3 in the same run, with 4 paths per sample then): at 1 s the default passes fit once, in
-/// 0.53 s, for a non-emitter RMSE 0.75× Mitsuba's, the small ones five times in 0.86 s, 0.65×;
-/// at 8 s both gave 0.69–0.70×.
+/// lost to a pass that does not fit. Measured (docs/performance.md): quarter-size passes (2
+/// samples of 48 paths) against the default ones at 1 s, Mitsuba 3 in the same run, with 4
+/// paths per sample then: the default passes fitted once, in 0.53 s, for a non-emitter RMSE of
+/// 0.75× Mitsuba's; the small ones five times in 0.86 s, 0.65×; at 8 s both gave 0.69–0.70×.
+/// Eighth-size against quarter-size (eleventh round, Cornell box 256²): MSE × s 0.95 at equal
+/// passes; at `--time 1`, 11–12 spp in 0.92–0.99 s against 6–12 spp in 0.81–0.97 s.
 pub fn ir_settings(settings: &RenderSettings) -> IrSettings {
     let mut ir = settings.ir.clone();
     let time_alone =

@@ -73,7 +73,7 @@
 //! | `subsets`   | camera samples per pixel per pass = VPL subsets (S)  | 8                |
 //! | `shadow_cull` | culling threshold T relative to each receiver's VPL sum, decided per VPL of the octet (`ContributionTable::cull`) | 0.2 |
 //!
-//! A render bounded by time alone takes passes of S = 2, N = 48 (`crate::render::ir_settings`).
+//! A render bounded by time alone takes passes of S = 1, N = 24 (`crate::render::ir_settings`).
 
 use super::gather::{
     set_bits, uniform_contribution, uniform_contributions, ContributionTable, ReceiverLanes,
@@ -491,11 +491,14 @@ impl InstantRadiosity {
             String::new()
         };
         format!(
-            "instant radiosity: {} emitter VPLs + {} light paths/pass from {} lights, {} samples/pixel/pass in interleaved VPL subsets, {}{}, {}, {}",
+            "instant radiosity: {} emitter VPLs + {} light paths/pass from {} lights, {}, {}{}, {}, {}",
             self.direct,
             self.paths,
             scene.lights().lights().len(),
-            self.subsets,
+            match self.subsets {
+                1 => "1 sample/pixel/pass".to_string(),
+                s => format!("{s} samples/pixel/pass in interleaved VPL subsets"),
+            },
             bound,
             cull,
             match (self.bounding, self.compensates()) {
