@@ -16,9 +16,11 @@
 //! `RADIANT_NO_AVX2=1` in the environment forces the baseline version (read once): for
 //! comparing the two, and as a way out should a CPU misreport its features.
 //!
-//! This module holds one of the crate's two `unsafe` blocks outside [`crate::embree`]: the call
+//! This module holds one of the crate's `unsafe` blocks outside [`crate::embree`]: the call
 //! into the trampoline, whose precondition (the CPU has the features) is checked right before
-//! it. The other is [`crate::geometry::offset_ray_origin`]'s SSE2 lanes (baseline x86-64).
+//! it. The others are [`crate::geometry::offset_ray_origin`]'s SSE2 lanes (baseline x86-64) and
+//! the AVX2 form of a bounce block's Sobol' values (`sampling::sobol::avx2`, entered through
+//! [`crate::sampling::SampleStream::block8`] after the same check).
 #![allow(unsafe_code)]
 
 use std::sync::OnceLock;

@@ -139,21 +139,19 @@ impl PathTracer {
                 radiance += beta * le * weight;
             }
 
-            // Each decision reads its own fixed dimension of this vertex's block, drawn only when
-            // the decision is taken (a mirror draws nothing, a diffuse vertex no lobe choice):
-            // no branch shifts a dimension, and the values are those a full draw would give.
-            let block = dim::bounce(depth);
+            // Each decision reads its own fixed dimension of this vertex's block, so no branch
+            // shifts a dimension; a vertex that takes no decision (a mirror before roulette
+            // starts) draws nothing.
+            let mut bounce = BounceValues::new(dim::bounce(depth));
             let bsdf = &scene.bsdf_at(&hit);
             let frame = Frame::from_normal(hit.ns);
             let wo = frame.to_local(wo_world);
 
             // ---- next-event estimation ------------------------------------------------------
             if bsdf.has_non_delta() {
-                if let Some((li, pmf, _)) =
-                    lights.sample(draw_1d(stream, block + dim::LIGHT_CHOICE))
-                {
+                if let Some((li, pmf, _)) = lights.sample(bounce.value(stream, dim::LIGHT_CHOICE)) {
                     let light = &lights.lights()[li];
-                    let u_light = draw_2d(stream, block + dim::LIGHT_POSITION);
+                    let u_light = bounce.pair(stream, dim::LIGHT_POSITION);
                     if let Some(ls) = light.sample_li(hit.p, u_light) {
                         // Reflection only on the side of the geometric normal the viewer is on.
                         let same_side = ls.wi.dot(hit.ng) * wo_world.dot(hit.ng) > 0.0;
@@ -181,12 +179,12 @@ impl PathTracer {
             // ---- BSDF sampling ----------------------------------------------------------------
             let inputs = bsdf.sample_inputs();
             let u_lobe = if inputs.lobe {
-                draw_1d(stream, block + dim::BSDF_LOBE)
+                bounce.value(stream, dim::BSDF_LOBE)
             } else {
                 0.0
             };
             let u_direction = if inputs.direction {
-                draw_2d(stream, block + dim::BSDF_DIRECTION)
+                bounce.pair(stream, dim::BSDF_DIRECTION)
             } else {
                 Vec2::ZERO
             };
@@ -209,7 +207,7 @@ impl PathTracer {
             // ---- Russian roulette -------------------------------------------------------------
             if depth >= ROULETTE_START {
                 let q = beta.max_element().min(1.0);
-                if draw_1d(stream, block + dim::ROULETTE) >= q {
+                if bounce.value_alone(stream, dim::ROULETTE) >= q {
                     break;
                 }
                 beta /= q;
@@ -223,18 +221,52 @@ impl PathTracer {
     }
 }
 
-/// The value of dimension `dimension` of `stream`.
-#[inline]
-fn draw_1d(stream: &mut SampleStream, dimension: u32) -> f32 {
-    stream.seek(dimension);
-    stream.next_1d()
+/// The sampler values of one vertex's bounce block (dimensions `first ..= first + 7`, see
+/// [`dim`]): all eight at once where the sampler has that form ([`SampleStream::block8`]: a
+/// diffuse vertex reads six of them, and eight cost about what two cost one by one), else one by
+/// one as they are needed. Either way a value is bitwise that of its dimension.
+struct BounceValues {
+    first: u32,
+    /// `None` until the first [`BounceValues::value`]; then the block, if the sampler has it.
+    block: Option<Option<[f32; 8]>>,
 }
 
-/// The values of dimensions `first` and `first + 1`, as a point in [0, 1)².
-#[inline]
-fn draw_2d(stream: &mut SampleStream, first: u32) -> Vec2 {
-    stream.seek(first);
-    stream.next_2d()
+impl BounceValues {
+    #[inline(always)]
+    fn new(first: u32) -> Self {
+        BounceValues { first, block: None }
+    }
+
+    /// The value at `offset` of the block, computing the block at the first call.
+    #[inline(always)]
+    fn value(&mut self, stream: &mut SampleStream, offset: u32) -> f32 {
+        match *self.block.get_or_insert_with(|| stream.block8(self.first)) {
+            Some(values) => values[offset as usize],
+            None => self.draw(stream, offset),
+        }
+    }
+
+    /// The values at `offset` and `offset + 1`, as a point in [0, 1)².
+    #[inline(always)]
+    fn pair(&mut self, stream: &mut SampleStream, offset: u32) -> Vec2 {
+        Vec2::new(self.value(stream, offset), self.value(stream, offset + 1))
+    }
+
+    /// The value at `offset`, from the block if it was computed, else drawn alone: a vertex that
+    /// needs only this one (roulette after a mirror) does not pay for eight.
+    #[inline(always)]
+    fn value_alone(&mut self, stream: &mut SampleStream, offset: u32) -> f32 {
+        match self.block {
+            Some(Some(values)) => values[offset as usize],
+            _ => self.draw(stream, offset),
+        }
+    }
+
+    #[inline(always)]
+    fn draw(&self, stream: &mut SampleStream, offset: u32) -> f32 {
+        stream.seek(self.first + offset);
+        stream.next_1d()
+    }
 }
 
 #[cfg(test)]

@@ -16,10 +16,13 @@
 
 /// SplitMix64 finaliser: a bijective 64-bit mix.
 pub(crate) const fn mix64(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z = (z ^ (z >> 30)).wrapping_mul(MIX64_MULTIPLIERS[0]);
+    z = (z ^ (z >> 27)).wrapping_mul(MIX64_MULTIPLIERS[1]);
     z ^ (z >> 31)
 }
+
+/// The two odd multipliers of [`mix64`] (also read by the AVX2 form in `sobol_avx2`).
+pub(crate) const MIX64_MULTIPLIERS: [u64; 2] = [0xbf58_476d_1ce4_e5b9, 0x94d0_49bb_1331_11eb];
 
 /// Hash of a key and one more word: `mix64(key ⊕ mix64(word + φ·2^64))`. Not symmetric, so
 /// `(a, b)` and `(b, a)` give unrelated keys.
@@ -32,7 +35,7 @@ const GOLDEN_GAMMA: u64 = 0x9e37_79b9_7f4a_7c15;
 
 /// `mix64(d + φ·2^64)` for the first [`TABLED_DIMENSIONS`] dimensions: the word half of
 /// `hash_combine(key, d)`, which every generator evaluates once per value.
-const TABLED_DIMENSIONS: usize = 256;
+pub(crate) const TABLED_DIMENSIONS: usize = 256;
 
 const fn mixed_dimensions() -> [u64; TABLED_DIMENSIONS] {
     let mut t = [0u64; TABLED_DIMENSIONS];
@@ -44,7 +47,7 @@ const fn mixed_dimensions() -> [u64; TABLED_DIMENSIONS] {
     t
 }
 
-static MIXED_DIMENSIONS: [u64; TABLED_DIMENSIONS] = mixed_dimensions();
+pub(crate) static MIXED_DIMENSIONS: [u64; TABLED_DIMENSIONS] = mixed_dimensions();
 
 /// `hash_combine(key, dimension as u64)`, bitwise, with the word's mix looked up for the low
 /// dimensions (one `mix64` per value instead of two).
@@ -67,13 +70,17 @@ pub(crate) const fn high32(h: u64) -> u32 {
 /// Each step is a bijection in which bit b depends only on bits ≤ b.
 #[inline(always)]
 pub(crate) fn laine_karras_permutation(mut x: u32, seed: u32) -> u32 {
-    x ^= x.wrapping_mul(0x3d20_adea);
+    let [m0, m1, m2] = LAINE_KARRAS_MULTIPLIERS;
+    x ^= x.wrapping_mul(m0);
     x = x.wrapping_add(seed);
     x = x.wrapping_mul((seed >> 16) | 1);
-    x ^= x.wrapping_mul(0x0552_6c56);
-    x ^= x.wrapping_mul(0x53a2_2864);
+    x ^= x.wrapping_mul(m1);
+    x ^= x.wrapping_mul(m2);
     x
 }
+
+/// The constant multipliers of [`laine_karras_permutation`] (also read by `sobol_avx2`).
+pub(crate) const LAINE_KARRAS_MULTIPLIERS: [u32; 3] = [0x3d20_adea, 0x0552_6c56, 0x53a2_2864];
 
 /// Nested uniform (Owen) scramble of a 32-bit fixed-point value or index:
 /// `nus(x, s) = rev(LK(rev(x), s))`. Bit 31 − b of the result is flipped by a function of the

@@ -304,6 +304,23 @@ impl SampleStream {
         }
     }
 
+    /// Values of the eight dimensions `first .. first + 8` at once, each bitwise what
+    /// [`SampleStream::next_1d`] gives there, where that is cheaper than drawing them one by one:
+    /// the `sobol` sampler's true dimensions on a CPU with AVX2 ([`crate::simd`]), in the code the
+    /// integrators compile for it. `None` otherwise: draw the values one by one.
+    #[inline(always)]
+    pub fn block8(&self, first: u32) -> Option<[f32; 8]> {
+        #[cfg(target_arch = "x86_64")]
+        if let Generator::Sobol(g) = &self.generator {
+            if first <= sobol::SOBOL_DIMENSIONS - 8 && crate::simd::avx2_fma() {
+                // SAFETY: `avx2_fma` has checked that the CPU has AVX2.
+                #[allow(unsafe_code)]
+                return Some(unsafe { g.block8(first) });
+            }
+        }
+        None
+    }
+
     /// Next two values, as a point in [0, 1)².
     #[inline]
     pub fn next_2d(&mut self) -> Vec2 {

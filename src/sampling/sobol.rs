@@ -39,6 +39,9 @@ use super::hash::{
 };
 use super::u32_to_unit_f32;
 
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+
 /// Dimensions taken from true Sobol' generator matrices; higher ones are padded.
 pub const SOBOL_DIMENSIONS: u32 = dimensions::bounce(7);
 
@@ -167,34 +170,45 @@ fn sobol_unchecked(index: u32, dimension: usize) -> u32 {
     x
 }
 
-/// `rev(sobol(i, d))` for every byte value of every byte of the index: entry `[d][b][v]` is the
+/// `rev(sobol(i, d))` for every byte value of every byte of the index: entry `[b][v][d]` is the
 /// XOR of the bit-reversed columns `8b + j` of dimension d over the set bits j of v. Why: the
 /// scramble starts by reversing the Sobol' value ([`nested_uniform_scramble`] = rev ∘ LK ∘ rev),
 /// and reversal is linear over GF(2), so reversed columns give `rev(sobol(i, d))` directly; and
 /// the shuffled index of a stream is a random 32-bit word, so the one-column-per-set-bit loop
 /// ran ~16 times with an unpredictable exit. Four lookups and three XORs replace it (profile in
-/// docs/performance.md). 58 × 4 × 256 words = 232 KiB, built at compile time (one XOR per entry).
-type ByteTables = [[[u32; 256]; 4]; SOBOL_DIMENSIONS as usize];
+/// docs/performance.md). Built at compile time (one XOR per entry).
+/// Dimension is the innermost index: a stream's index is fixed, so all its dimensions read the
+/// same four rows (16 cache lines in all), where dimension-major tables put each value's four
+/// words in four lines of their own (docs/performance.md, "Eleventh round"). Rows are padded to
+/// [`ROW`] words (256 KiB in all) so that a row is four whole lines and its offset a shift.
+type ByteTables = Aligned<[[[u32; ROW]; 256]; 4]>;
+
+/// Words per row of the byte tables: the Sobol' dimensions, padded to a power of two.
+const ROW: usize = (SOBOL_DIMENSIONS as usize).next_power_of_two();
+
+/// Cache-line alignment for the byte tables.
+#[repr(align(64))]
+struct Aligned<T>(T);
 
 const fn reversed_byte_tables() -> ByteTables {
     let v = generator_matrices();
-    let mut t = [[[0u32; 256]; 4]; SOBOL_DIMENSIONS as usize];
-    let mut d = 0;
-    while d < SOBOL_DIMENSIONS as usize {
-        let mut b = 0;
-        while b < 4 {
-            let mut value = 1usize;
-            while value < 256 {
-                // The entry of `value` is that of `value` without its lowest bit, plus that bit's column.
-                let low = value.trailing_zeros() as usize;
-                t[d][b][value] = t[d][b][value & (value - 1)] ^ v[d][8 * b + low].reverse_bits();
-                value += 1;
+    let mut t = [[[0u32; ROW]; 256]; 4];
+    let mut b = 0;
+    while b < 4 {
+        let mut value = 1usize;
+        while value < 256 {
+            // The entry of `value` is that of `value` without its lowest bit, plus that bit's column.
+            let low = value.trailing_zeros() as usize;
+            let mut d = 0;
+            while d < SOBOL_DIMENSIONS as usize {
+                t[b][value][d] = t[b][value & (value - 1)][d] ^ v[d][8 * b + low].reverse_bits();
+                d += 1;
             }
-            b += 1;
+            value += 1;
         }
-        d += 1;
+        b += 1;
     }
-    t
+    Aligned(t)
 }
 
 static REVERSED_BYTE_TABLES: ByteTables = reversed_byte_tables();
@@ -206,9 +220,10 @@ fn reversed_sobol(index: u32, dimension: usize) -> u32 {
         // Dimension 0 is rev(i): its reversal is the index itself.
         return index;
     }
-    let [t0, t1, t2, t3] = &REVERSED_BYTE_TABLES[dimension];
+    let [t0, t1, t2, t3] = &REVERSED_BYTE_TABLES.0;
     let [b0, b1, b2, b3] = index.to_le_bytes();
-    (t0[b0 as usize] ^ t1[b1 as usize]) ^ (t2[b2 as usize] ^ t3[b3 as usize])
+    (t0[b0 as usize][dimension] ^ t1[b1 as usize][dimension])
+        ^ (t2[b2 as usize][dimension] ^ t3[b3 as usize][dimension])
 }
 
 /// Tag hashed with the key to seed the index shuffle (any constant distinct from dimensions).
