@@ -9,8 +9,12 @@
 //!   non-specular bounce adds β·L_e with the complementary MIS weight, after a specular bounce (or
 //!   directly from the camera) with weight 1, so light reaching the eye through mirrors and glass
 //!   (L S* E) and caustics (L S+ D … E, found by BSDF sampling only) are both covered;
-//! - Russian roulette ends paths with probability 1 − q, q = min(1, max β), from the third vertex
-//!   on, dividing survivors by q: no depth cap biases the estimate. A safety cap of
+//! - Russian roulette ends paths with probability 1 − q, q = min(1, max β·η²), from the third
+//!   vertex on, dividing survivors by q: no depth cap biases the estimate. η² is the product of
+//!   the (η_t/η_i)² of the refractions so far (pbrt-v4's `etaScale`): radiance-mode refraction
+//!   divides β by it on the way into glass and multiplies it back on the way out, so without it
+//!   roulette would cut 1 − 1/1.5² = 56 % of the paths inside a glass of index 1.5 for a loss
+//!   of throughput they regain. A safety cap of
 //!   [`SAFETY_DEPTH`] vertices exists only against pathological loops, and every path it cuts is
 //!   counted in the statistics.
 //!
@@ -111,6 +115,8 @@ impl PathTracer {
         let mut previous_specular = true;
         let mut previous_pdf = 0.0f32;
         let mut previous_p = ray.origin;
+        // η² of the refractions so far, for roulette (see the module doc).
+        let mut eta_squared = 1.0f32;
 
         for depth in 0..depth_limit {
             // ---- trace ------------------------------------------------------------------
@@ -197,6 +203,9 @@ impl PathTracer {
                 break;
             }
             beta *= bs.weight;
+            if bs.delta {
+                eta_squared *= bsdf.refraction_eta_squared(wo, bs.wi);
+            }
             if !(beta.max_element() > 0.0) || !beta.is_finite() {
                 break;
             }
@@ -206,7 +215,7 @@ impl PathTracer {
 
             // ---- Russian roulette -------------------------------------------------------------
             if depth >= ROULETTE_START {
-                let q = beta.max_element().min(1.0);
+                let q = (beta * eta_squared).max_element().min(1.0);
                 if bounce.value_alone(stream, dim::ROULETTE) >= q {
                     break;
                 }

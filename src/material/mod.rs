@@ -400,6 +400,20 @@ impl Bsdf {
         }
     }
 
+    /// `(η_t/η_i)²` of the interface a sample from `wo` to `wi` crosses, 1 where `wi` stays on
+    /// `wo`'s side: radiance-mode refraction divides the throughput by it (radiance is compressed
+    /// into the denser medium and expands again on the way out, see [`TransportMode`]).
+    #[inline]
+    pub fn refraction_eta_squared(&self, wo: Vec3, wi: Vec3) -> f32 {
+        match self {
+            Bsdf::Dielectric(b) if wo.z * wi.z < 0.0 => {
+                let eta = b.relative_eta(wo);
+                eta * eta
+            }
+            _ => 1.0,
+        }
+    }
+
     /// Which random numbers [`Bsdf::sample`] reads. A caller drawing its values lazily (the path
     /// tracer) draws only these; every value still has its own fixed sampler dimension, so the
     /// ones left undrawn shift nothing.
