@@ -21,7 +21,7 @@ pub(crate) const fn mix64(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// The two odd multipliers of [`mix64`] (also read by the AVX2 form in `sobol_avx2`).
+/// The two odd multipliers of [`mix64`] (also read by the AVX2 block form, `sobol::avx2`).
 pub(crate) const MIX64_MULTIPLIERS: [u64; 2] = [0xbf58_476d_1ce4_e5b9, 0x94d0_49bb_1331_11eb];
 
 /// Hash of a key and one more word: `mix64(key ⊕ mix64(word + φ·2^64))`. Not symmetric, so
@@ -35,7 +35,7 @@ const GOLDEN_GAMMA: u64 = 0x9e37_79b9_7f4a_7c15;
 
 /// `mix64(d + φ·2^64)` for the first [`TABLED_DIMENSIONS`] dimensions: the word half of
 /// `hash_combine(key, d)`, which every generator evaluates once per value.
-pub(crate) const TABLED_DIMENSIONS: usize = 256;
+const TABLED_DIMENSIONS: usize = 256;
 
 const fn mixed_dimensions() -> [u64; TABLED_DIMENSIONS] {
     let mut t = [0u64; TABLED_DIMENSIONS];
@@ -79,7 +79,7 @@ pub(crate) fn laine_karras_permutation(mut x: u32, seed: u32) -> u32 {
     x
 }
 
-/// The constant multipliers of [`laine_karras_permutation`] (also read by `sobol_avx2`).
+/// The constant multipliers of [`laine_karras_permutation`] (also read by the AVX2 block form, `sobol::avx2`).
 pub(crate) const LAINE_KARRAS_MULTIPLIERS: [u32; 3] = [0x3d20_adea, 0x0552_6c56, 0x53a2_2864];
 
 /// Nested uniform (Owen) scramble of a 32-bit fixed-point value or index:

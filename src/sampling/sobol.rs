@@ -179,8 +179,10 @@ fn sobol_unchecked(index: u32, dimension: usize) -> u32 {
 /// docs/performance.md). Built at compile time (one XOR per entry).
 /// Dimension is the innermost index: a stream's index is fixed, so all its dimensions read the
 /// same four rows (16 cache lines in all), where dimension-major tables put each value's four
-/// words in four lines of their own (docs/performance.md, "Eleventh round"). Rows are padded to
-/// [`ROW`] words (256 KiB in all) so that a row is four whole lines and its offset a shift.
+/// words in four lines of their own (docs/performance.md, "Eleventh round"); and eight
+/// consecutive dimensions are one 256-bit load for the AVX2 block form ([`avx2`], "Twelfth
+/// round"). Rows are padded to [`ROW`] words (256 KiB in all) so that a row is four whole lines
+/// and its offset a shift.
 type ByteTables = Aligned<[[[u32; ROW]; 256]; 4]>;
 
 /// Words per row of the byte tables: the Sobol' dimensions, padded to a power of two.
