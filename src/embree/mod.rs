@@ -754,7 +754,7 @@ impl SegmentPackets {
 
     /// Appends [`Ray::segment`]`(origin, end)`; an untraceable one (asserted in debug builds) is
     /// an inactive lane, answered as not occluded, as [`Accel::occluded_batch`] answers it. The
-    /// lane is only stored here; [`SegmentPackets::seal`] tests every lane of a packet at once
+    /// lane is only stored here; `SegmentPackets::seal` tests every lane of a packet at once
     /// (the test per push, with its branch, was 77 M of the packing's 127 M instructions in
     /// docs/performance.md's "Seventh round").
     #[inline(always)]

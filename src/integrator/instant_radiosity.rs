@@ -578,7 +578,7 @@ impl InstantRadiosity {
     ///   L(v→u) ≈ w_e L_e(v→u) + w_c Σ_j VPL_j(v→u)                       (connectable lobes)
     ///          + [one lobe sampled at v] f|cos|/p · (w_c or w_n) · L(next→v)
     ///
-    /// where the weights of v come from how v was reached ([`Link`]): 1 along the camera's own
+    /// where the weights of v come from how v was reached (`Link`): 1 along the camera's own
     /// chain and after a chain lobe; after a connectable-lobe direction from u, the residual
     /// fraction max{G−b,0}/G for what the VPL sum at u already holds (v's emission and
     /// connectable lobes) and, for v's chain lobes, 1 (gathering) — or, where u is seen by the
@@ -587,7 +587,7 @@ impl InstantRadiosity {
     ///
     /// The paths advance together, a vertex at a time (a wavefront of up to 8 lanes): their VPL
     /// sums are one gather, whose shadow rays go VPL by VPL from all the lanes' receivers
-    /// ([`InstantRadiosity::vpl_sums`]). Each lane's value is bitwise what it is alone: its
+    /// (`InstantRadiosity::vpl_sums`). Each lane's value is bitwise what it is alone: its
     /// sample values, operations and summation order do not depend on the other lanes.
     /// `out[i]` is lane i's radiance; `residual[i]` is increased by its residual rays.
     #[allow(clippy::too_many_arguments)]

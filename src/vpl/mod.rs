@@ -25,7 +25,7 @@
 //! mirror, glass and near-specular Phong lobes are chain lobes, which light and camera paths
 //! pass through by sampling. Light that reaches a camera-seen point through chain lobes
 //! (L … S⁺ D E) is estimated twice, by light tracing with its own budget of paths
-//! ([`caustics`]) and by the camera's gathering through the chain, weighted by MIS.
+//! (`caustics`) and by the camera's gathering through the chain, weighted by MIS.
 
 mod caustics;
 mod generate;
