@@ -232,8 +232,9 @@ impl PathTracer {
 
 /// The sampler values of one vertex's bounce block (dimensions `first ..= first + 7`, see
 /// [`dim`]): all eight at once where the sampler has that form ([`SampleStream::block8`]: a
-/// diffuse vertex reads six of them, and eight cost about what two cost one by one), else one by
-/// one as they are needed. Either way a value is bitwise that of its dimension.
+/// diffuse vertex reads five or six of them, and the eight take about 114 instructions against
+/// about 60 for each value drawn alone, docs/performance.md "Twelfth round"), else one by one as
+/// they are needed. Either way a value is bitwise that of its dimension.
 struct BounceValues {
     first: u32,
     /// `None` until the first [`BounceValues::value`]; then the block, if the sampler has it.
