@@ -225,13 +225,14 @@ int rd_scene_commit(rd_device *device, rd_scene *scene, int quality, bool robust
 
 /* --- Float environment. Embree recommends flush-to-zero and denormals-are-zero on every thread
  * that traces, for speed (denormal operands take slow microcode paths); results differ only where
- * denormals occur. Changing MXCSR under Rust code is undefined behaviour, so the shim never leaves it changed:
- * packet calls save MXCSR, set FTZ/DAZ and restore it (once per call of up to 256 rays; the write
- * is skipped when the bits are already set), and so do single-ray calls, as Embree recommends for
- * every tracing thread. For single rays the two MXCSR writes cost 4-5 % of the cheapest query
- * (Cornell box, 1 thread, benches/rays.rs against the raw-C baseline, which sets FTZ/DAZ once per
- * thread); on real workloads shading dominates and the cost vanishes. -DRD_NO_FTZ_DAZ_SINGLE
- * leaves single rays alone and -DRD_KEEP_MXCSR switches nothing (both through
+ * denormals occur. Changing MXCSR under Rust code is undefined behaviour, so the shim never leaves
+ * it changed. Packet calls save MXCSR, set FTZ/DAZ and restore it: once per call of up to 256 rays
+ * (the write is skipped when the bits are already set). Single-ray calls leave MXCSR alone: there
+ * the two MXCSR writes are a serialising stall per ray that costs more than the denormals it would
+ * save (Embree's triangle tests produce denormals only for coordinates below about 1e-13). In the
+ * renderer's path tracer (Cornell box 256^2, 2 threads, AMD EPYC) they were 7-9 % of the samples
+ * in perf and about 3 % of the wall time (docs/performance.md, "Thirteenth round").
+ * -DRD_FTZ_DAZ_SINGLE switches them back on and -DRD_KEEP_MXCSR switches nothing (both through
  * CFLAGS, only to re-measure). */
 #if RD_HAVE_MXCSR && !defined(RD_KEEP_MXCSR)
 #define RD_FTZ_DAZ 0x8040u
@@ -245,7 +246,7 @@ int rd_scene_commit(rd_device *device, rd_scene *scene, int quality, bool robust
 #define RD_FLOAT_ENV_ENTER ((void)0)
 #define RD_FLOAT_ENV_LEAVE ((void)0)
 #endif
-#ifndef RD_NO_FTZ_DAZ_SINGLE
+#ifdef RD_FTZ_DAZ_SINGLE
 #define RD_SINGLE_ENV_ENTER RD_FLOAT_ENV_ENTER
 #define RD_SINGLE_ENV_LEAVE RD_FLOAT_ENV_LEAVE
 #else

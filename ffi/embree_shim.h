@@ -127,8 +127,8 @@ int rd_scene_add_triangles(rd_device *device, rd_scene *scene, const float *posi
 int rd_scene_commit(rd_device *device, rd_scene *scene, int quality, bool robust);
 
 /* Closest hit of one ray (rtcIntersect1 on `rayhit` itself): true on a hit, and then
- * rayhit->ray.tfar and rayhit->hit are Embree's answer. Runs with FTZ/DAZ set and the caller's
- * MXCSR restored afterwards (see embree_shim.c, and -DRD_NO_FTZ_DAZ_SINGLE). */
+ * rayhit->ray.tfar and rayhit->hit are Embree's answer. Runs in the caller's float environment:
+ * MXCSR is neither read nor written (see embree_shim.c, and -DRD_FTZ_DAZ_SINGLE). */
 bool rd_intersect1(rd_scene *scene, rd_rayhit *rayhit);
 
 /* True when anything blocks the segment (rtcOccluded1; Embree sets ray->tfar = -inf then).
