@@ -25,14 +25,15 @@
 //!   Cornell rays.
 //! - **Float environment.** Embree recommends flush-to-zero and denormals-are-zero (MXCSR) on
 //!   every tracing thread, for speed. Changing MXCSR under Rust code is undefined behaviour, so
-//!   the shim never leaves it changed: every query saves it, sets FTZ/DAZ and restores it —
-//!   packet calls once per call of up to 256 rays, single-ray calls per ray. The per-ray switch
-//!   costs 4–5 % of the cheapest (Cornell box) single-ray query against the raw-C baseline, which
-//!   sets FTZ/DAZ once per thread (`ffi/README.md`); `-DRD_NO_FTZ_DAZ_SINGLE` drops it.
+//!   the shim never leaves it changed. Packet calls save it, set FTZ/DAZ and restore it, once per
+//!   call of up to 256 rays. Single-ray calls leave it alone: reading and writing MXCSR around
+//!   every ray stalls the pipeline for more than the denormals it would spare, which Embree's
+//!   triangle tests produce only for coordinates below about 1e-13 (`ffi/README.md`;
+//!   docs/performance.md, "Thirteenth round"). `-DRD_FTZ_DAZ_SINGLE` switches it back on.
 //! - **Overhead against raw C** (`benches/rays.rs`: the same committed scene and the same rays
 //!   traced by plain C in the same process, FTZ/DAZ set once per thread): the wrapper keeps at
-//!   least 90 % (single rays, with the per-ray FTZ/DAZ switch; 94 % for packets) of raw Embree's
-//!   rays per CPU-second on the 32-triangle Cornell box, where a query
+//!   least 90 % (single rays, measured with the per-ray FTZ/DAZ switch since dropped; 94 % for
+//!   packets) of raw Embree's rays per CPU-second on the 32-triangle Cornell box, where a query
 //!   costs 23–80 ns, and at least 97 % on the million-triangle scene, 1 and 2 threads (table in
 //!   `ffi/README.md`). What is left is validation ([`is_traceable`] on every ray), the
 //!   transposition into packets and the `Option<Hit>` per ray: together 1–3 ns per ray.
@@ -54,7 +55,7 @@ use std::mem::MaybeUninit;
 use std::ptr::NonNull;
 use std::sync::{Arc, Mutex};
 
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 
 use crate::error::{Error, Result};
 use crate::geometry::Ray;
@@ -529,22 +530,26 @@ fn checked_traceable(ray: &Ray) -> bool {
 /// Embree's ray (`RTCRay`, the shim's layout-identical `rd_ray`) for `ray`: written once here
 /// and handed to Embree by pointer. time 0, all-ones mask (a zero mask hits nothing), id and
 /// flags 0.
+///
+/// Built as three 4-lane words, (origin, t_min), (dir, time) and (t_max, mask, id, flags), so
+/// that the ray is stored by three 16-byte stores: Embree's single-ray kernels load origin and
+/// direction as 16-byte vectors, and a vector load that spans several narrower stores still in
+/// the store buffer cannot be forwarded from them and stalls until they retire
+/// (docs/performance.md, "Thirteenth round"). Field by field, the compiler stored the ray in
+/// 4- and 8-byte pieces.
 #[inline(always)]
 fn embree_ray(ray: &Ray) -> sys::rd_ray {
-    sys::rd_ray {
-        org_x: ray.origin.x,
-        org_y: ray.origin.y,
-        org_z: ray.origin.z,
-        tnear: ray.t_min,
-        dir_x: ray.dir.x,
-        dir_y: ray.dir.y,
-        dir_z: ray.dir.z,
-        time: 0.0,
-        tfar: ray.t_max,
-        mask: u32::MAX,
-        id: 0,
-        flags: 0,
-    }
+    let words: [Vec4; 3] = [
+        ray.origin.extend(ray.t_min),
+        ray.dir.extend(0.0),
+        Vec4::new(ray.t_max, f32::from_bits(u32::MAX), 0.0, 0.0),
+    ];
+    // SAFETY: `rd_ray` is twelve 4-byte fields in this order (org_x, org_y, org_z, tnear,
+    // dir_x, dir_y, dir_z, time, tfar, mask, id, flags; 48 bytes, checked against RTCRay by the
+    // shim's _Static_asserts), and every bit pattern is a valid f32 or u32. Building a Vec4
+    // moves bits without arithmetic, so the mask's all-ones NaN pattern arrives unchanged.
+    // transmute checks that the sizes agree.
+    unsafe { std::mem::transmute::<[Vec4; 3], sys::rd_ray>(words) }
 }
 
 /// The hit record before a closest-hit query: no geometry, no instance (Embree writes it only

@@ -381,7 +381,11 @@ impl Bsdf {
 
     /// Draws `wi` given `wo`: `u_lobe` chooses the lobe, `u` the direction within it. `None`
     /// when the drawn direction does not exist (below the surface for reflection, grazing `wo`).
-    #[inline]
+    ///
+    /// Always inlined: out of line it was compiled for baseline x86-64 even when called from the
+    /// integrators' AVX2 code, and its sample came back through memory (docs/performance.md,
+    /// "Thirteenth round").
+    #[inline(always)]
     pub fn sample(
         &self,
         wo: Vec3,

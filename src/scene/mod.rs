@@ -288,11 +288,10 @@ impl Scene {
     /// Closest surface hit along `ray`. Surfaces cut away by an alpha map (`map_d`, glTF MASK)
     /// are passed through: the ray continues from the far side of the cut-out hit, until it
     /// meets an opaque point or leaves its segment.
-    #[inline]
+    #[inline(always)]
     pub fn intersect(&self, ray: &Ray) -> Option<SurfaceHit> {
         let hit = self.accel.intersect(ray)?;
-        let first = self.surface_hit(ray, hit.prim_id, hit.u, hit.v, hit.t);
-        self.resolve_cutouts(ray, first)
+        self.resolve_cutouts(ray, &hit)
     }
 
     /// Closest hits of many rays (batched through Embree where that is faster).
@@ -304,10 +303,7 @@ impl Scene {
             let raw = &mut raw[..rays.len()];
             self.accel.intersect_batch(rays, raw);
             for ((out, h), ray) in hits.iter_mut().zip(raw.iter()).zip(rays) {
-                *out = h.and_then(|h| {
-                    let first = self.surface_hit(ray, h.prim_id, h.u, h.v, h.t);
-                    self.resolve_cutouts(ray, first)
-                });
+                *out = h.and_then(|h| self.resolve_cutouts(ray, &h));
             }
         }
     }
@@ -370,23 +366,29 @@ impl Scene {
             .is_some_and(|c| !c.opaque_at(&self.textures, hit.uv))
     }
 
-    /// Follows `ray` through cut-away hits, starting at its first hit. Each continuation leaves
-    /// the cut-away point on the far side of its surface (the same offsets as every other ray),
-    /// so it cannot meet that triangle again; the loop is bounded by the triangle count.
-    /// Inlined: a scene without cutouts must not pass every hit record through a call
-    /// (docs/performance.md, "Seventh round"); the loop itself is `follow_cutouts`.
+    /// The surface hit of Embree's first hit `first` on `ray`, following `ray` through cut-away
+    /// hits. Each continuation leaves the cut-away point on the far side of its surface (the
+    /// same offsets as every other ray), so it cannot meet that triangle again; the loop is
+    /// bounded by the triangle count.
+    ///
+    /// Inlined, and the hit record built here rather than handed in: in a scene without
+    /// cutouts the record is then assembled in the caller's registers. Built in one function
+    /// and passed to another, it went through the stack as separate 4-byte stores read back by
+    /// 16-byte loads, a store-forwarding stall per hit (docs/performance.md, "Thirteenth
+    /// round"). The loop itself is `follow_cutouts`.
     #[inline(always)]
-    fn resolve_cutouts(&self, ray: &Ray, hit: SurfaceHit) -> Option<SurfaceHit> {
+    fn resolve_cutouts(&self, ray: &Ray, first: &crate::embree::Hit) -> Option<SurfaceHit> {
         if self.cutouts {
-            self.follow_cutouts(ray, hit)
+            self.follow_cutouts(ray, first)
         } else {
-            Some(hit)
+            Some(self.surface_hit(ray, first.prim_id, first.u, first.v, first.t))
         }
     }
 
     /// [`Scene::resolve_cutouts`] in a scene with cutouts.
     #[inline(never)]
-    fn follow_cutouts(&self, ray: &Ray, mut hit: SurfaceHit) -> Option<SurfaceHit> {
+    fn follow_cutouts(&self, ray: &Ray, first: &crate::embree::Hit) -> Option<SurfaceHit> {
+        let mut hit = self.surface_hit(ray, first.prim_id, first.u, first.v, first.t);
         let end = ray.at(ray.t_max.min(f32::MAX));
         let bounded = ray.t_max.is_finite();
         for _ in 0..=self.mesh.triangles.len() {
@@ -410,7 +412,7 @@ impl Scene {
         None
     }
 
-    #[inline]
+    #[inline(always)]
     fn surface_hit(&self, _ray: &Ray, prim: u32, u: f32, v: f32, t: f32) -> SurfaceHit {
         let tri = self.mesh.triangles[prim as usize];
         let [p0, p1, p2] = tri.map(|i| self.mesh.positions[i as usize]);
