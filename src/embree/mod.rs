@@ -55,7 +55,7 @@ use std::mem::MaybeUninit;
 use std::ptr::NonNull;
 use std::sync::{Arc, Mutex};
 
-use glam::{Vec3, Vec4};
+use glam::Vec3;
 
 use crate::error::{Error, Result};
 use crate::geometry::Ray;
@@ -530,26 +530,22 @@ fn checked_traceable(ray: &Ray) -> bool {
 /// Embree's ray (`RTCRay`, the shim's layout-identical `rd_ray`) for `ray`: written once here
 /// and handed to Embree by pointer. time 0, all-ones mask (a zero mask hits nothing), id and
 /// flags 0.
-///
-/// Built as three 4-lane words, (origin, t_min), (dir, time) and (t_max, mask, id, flags), so
-/// that the ray is stored by three 16-byte stores: Embree's single-ray kernels load origin and
-/// direction as 16-byte vectors, and a vector load that spans several narrower stores still in
-/// the store buffer cannot be forwarded from them and stalls until they retire
-/// (docs/performance.md, "Thirteenth round"). Field by field, the compiler stored the ray in
-/// 4- and 8-byte pieces.
 #[inline(always)]
 fn embree_ray(ray: &Ray) -> sys::rd_ray {
-    let words: [Vec4; 3] = [
-        ray.origin.extend(ray.t_min),
-        ray.dir.extend(0.0),
-        Vec4::new(ray.t_max, f32::from_bits(u32::MAX), 0.0, 0.0),
-    ];
-    // SAFETY: `rd_ray` is twelve 4-byte fields in this order (org_x, org_y, org_z, tnear,
-    // dir_x, dir_y, dir_z, time, tfar, mask, id, flags; 48 bytes, checked against RTCRay by the
-    // shim's _Static_asserts), and every bit pattern is a valid f32 or u32. Building a Vec4
-    // moves bits without arithmetic, so the mask's all-ones NaN pattern arrives unchanged.
-    // transmute checks that the sizes agree.
-    unsafe { std::mem::transmute::<[Vec4; 3], sys::rd_ray>(words) }
+    sys::rd_ray {
+        org_x: ray.origin.x,
+        org_y: ray.origin.y,
+        org_z: ray.origin.z,
+        tnear: ray.t_min,
+        dir_x: ray.dir.x,
+        dir_y: ray.dir.y,
+        dir_z: ray.dir.z,
+        time: 0.0,
+        tfar: ray.t_max,
+        mask: u32::MAX,
+        id: 0,
+        flags: 0,
+    }
 }
 
 /// The hit record before a closest-hit query: no geometry, no instance (Embree writes it only
