@@ -230,8 +230,10 @@ int rd_scene_commit(rd_device *device, rd_scene *scene, int quality, bool robust
  * (the write is skipped when the bits are already set). Single-ray calls leave MXCSR alone: there
  * the two MXCSR writes are a serialising stall per ray that costs more than the denormals it would
  * save (Embree's triangle tests produce denormals only for coordinates below about 1e-13). In the
- * renderer's path tracer (Cornell box 256^2, 2 threads, AMD EPYC) they were 7-9 % of the samples
- * in perf and about 3 % of the wall time (docs/performance.md, "Thirteenth round").
+ * renderer's path tracer (Cornell box 256^2, 2 threads, AMD EPYC) rd_intersect1 and rd_occluded1
+ * held 8.9 % of perf's samples, half of rd_intersect1's on the instructions right after the two
+ * MXCSR accesses. Without them alone, alternating runs were between 3 % slower and 5 % faster;
+ * together with the inlined hit records, 7-15 % faster (docs/performance.md, "Thirteenth round").
  * -DRD_FTZ_DAZ_SINGLE switches them back on and -DRD_KEEP_MXCSR switches nothing (both through
  * CFLAGS, only to re-measure). */
 #if RD_HAVE_MXCSR && !defined(RD_KEEP_MXCSR)
