@@ -287,7 +287,8 @@ impl Scene {
 
     /// Closest surface hit along `ray`. Surfaces cut away by an alpha map (`map_d`, glTF MASK)
     /// are passed through: the ray continues from the far side of the cut-out hit, until it
-    /// meets an opaque point or leaves its segment.
+    /// meets an opaque point or leaves its segment. Always inlined, so that the hit record is
+    /// built in the caller (see `resolve_cutouts`).
     #[inline(always)]
     pub fn intersect(&self, ray: &Ray) -> Option<SurfaceHit> {
         let hit = self.accel.intersect(ray)?;
@@ -374,8 +375,8 @@ impl Scene {
     /// Inlined, and the hit record built here rather than handed in: in a scene without
     /// cutouts the record is then assembled in the caller's registers. Built in one function
     /// and passed to another, it went through the stack as separate 4-byte stores read back by
-    /// 16-byte loads, a store-forwarding stall per hit (docs/performance.md, "Thirteenth
-    /// round"). The loop itself is `follow_cutouts`.
+    /// wider loads, a store-forwarding stall per hit (docs/performance.md, "Thirteenth round").
+    /// The loop itself is `follow_cutouts`.
     #[inline(always)]
     fn resolve_cutouts(&self, ray: &Ray, first: &crate::embree::Hit) -> Option<SurfaceHit> {
         if self.cutouts {
