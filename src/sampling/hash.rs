@@ -79,7 +79,8 @@ pub(crate) fn laine_karras_permutation(mut x: u32, seed: u32) -> u32 {
     x
 }
 
-/// The constant multipliers of [`laine_karras_permutation`] (also read by the AVX2 block form, `sobol::avx2`).
+/// The constant multipliers of [`laine_karras_permutation`] (also read by the AVX2 block form,
+/// `sobol::avx2`).
 pub(crate) const LAINE_KARRAS_MULTIPLIERS: [u32; 3] = [0x3d20_adea, 0x0552_6c56, 0x53a2_2864];
 
 /// Nested uniform (Owen) scramble of a 32-bit fixed-point value or index:
