@@ -93,6 +93,7 @@ impl Camera {
 
     /// Primary ray through continuous film point `film` (pixel units, (0,0) = top-left corner).
     /// The direction is unit length.
+    #[inline]
     pub fn generate_ray(&self, film: Vec2) -> Ray {
         let aspect = self.width as f32 / self.height as f32;
         let ndc_x = 2.0 * film.x / self.width as f32 - 1.0;

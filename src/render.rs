@@ -26,9 +26,11 @@
 use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::film::{Film, ImageMetadata};
+use crate::geometry::Ray;
 use crate::integrator::{Integrator, IntegratorKind, IrSettings, PassData, RayCounts, LANES};
-use crate::sampling::{dimensions as dim, Sampler, SamplerKind};
+use crate::sampling::{dimensions as dim, SampleStream, Sampler, SamplerKind};
 use crate::scene::Scene;
+use crate::simd;
 use glam::{DVec3, Vec2, Vec3};
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
@@ -557,6 +559,38 @@ fn check_pass_range(settings: &RenderSettings) -> Result<u64> {
     Ok(r.start)
 }
 
+/// The sample streams and camera rays of camera sample `index` of the pixels `x0 .. x0 + lanes`
+/// of row `y` (lanes ≥ 1; the entries from `lanes` on repeat the last pixel's and are not used).
+/// Each stream is left after its film dimensions. A loop, not `std::array::from_fn`, whose
+/// closure is kept out of line and then runs baseline x86-64 code inside the AVX2 row loop
+/// (4 % of the path tracer's time in perf).
+#[inline(always)]
+fn camera_octet(
+    sampler: &Sampler,
+    camera: &Camera,
+    x0: u32,
+    y: u32,
+    lanes: usize,
+    index: u32,
+) -> ([SampleStream; LANES], [Ray; LANES]) {
+    // A function, not a closure: it must inline at both calls (an out-of-line closure is
+    // compiled for baseline x86-64), and closures in `let` cannot carry `#[inline(always)]`.
+    #[inline(always)]
+    fn lane(sampler: &Sampler, camera: &Camera, x: u32, y: u32, index: u32) -> (SampleStream, Ray) {
+        let mut stream = sampler.pixel_sample(x, y, index);
+        stream.seek(dim::FILM);
+        let film_point = Vec2::new(x as f32, y as f32) + stream.next_2d();
+        (stream, camera.generate_ray(film_point))
+    }
+    let (first_stream, first_ray) = lane(sampler, camera, x0, y, index);
+    let mut streams = [first_stream; LANES];
+    let mut rays = [first_ray; LANES];
+    for i in 1..lanes.min(LANES) {
+        (streams[i], rays[i]) = lane(sampler, camera, x0 + i as u32, y, index);
+    }
+    (streams, rays)
+}
+
 /// Adds passes `first .. first + count` to every pixel; returns the rays traced, each pass's
 /// sum over all pixels (summed row by row in row order: deterministic) and each pass's fireflies.
 fn render_passes(
@@ -589,68 +623,73 @@ fn render_passes(
         .map(|(mut row, residual_row)| {
             let mut counts = RayCounts::default();
             let mut row_sums = vec![DVec3::ZERO; count as usize];
-            for (((pass, data), row_sum), histogram) in (first..first + count)
-                .zip(&passes)
-                .zip(row_sums.iter_mut())
-                .zip(&histograms)
-            {
-                let mut splats = data.splats(row.y).iter().peekable();
-                let row_start = row.y * width as u32;
-                // Octets of neighbouring pixels: their paths of the same camera sample are traced
-                // together (see `Integrator::radiance_octet`).
-                for x0 in (0..row.width()).step_by(LANES) {
-                    let lanes = (row.width() - x0).min(LANES as u32) as usize;
-                    let mut values = [Vec3::ZERO; LANES];
-                    let mut residual = [0u64; LANES];
-                    for sample in 0..per_pass {
-                        let index =
-                            (pass * per_pass as u64 + sample as u64).min(u32::MAX as u64) as u32;
-                        let mut streams: [_; LANES] = std::array::from_fn(|i| {
-                            sampler.pixel_sample(x0 + (i.min(lanes - 1)) as u32, row.y, index)
-                        });
-                        let rays: [_; LANES] = std::array::from_fn(|i| {
-                            let stream = &mut streams[i];
-                            stream.seek(dim::FILM);
-                            let film_point =
-                                Vec2::new((x0 + i as u32) as f32, row.y as f32) + stream.next_2d();
-                            camera.generate_ray(film_point)
-                        });
-                        let mut out = [Vec3::ZERO; LANES];
-                        integrator.radiance_octet(
-                            scene,
-                            data,
-                            sample,
-                            &rays[..lanes],
-                            &mut streams[..lanes],
-                            &mut counts,
-                            &mut out[..lanes],
-                            &mut residual[..lanes],
-                        );
-                        for (v, o) in values.iter_mut().zip(out) {
-                            *v += o;
-                        }
-                    }
-                    for (i, (mut value, residual)) in
-                        values.into_iter().zip(residual).take(lanes).enumerate()
+            let mut row_histogram = fireflies::RowHistogram::new();
+            // The row loop in AVX2 + FMA where the CPU has them (`simd`), with the camera ray,
+            // the pixel's sample stream and the film update inlined: compiled for baseline
+            // x86-64 it was 10 % of the path tracer's time (perf, Cornell box 256²).
+            simd::with_avx2_fma(
+                #[inline(always)]
+                || {
+                    for (((pass, data), row_sum), histogram) in (first..first + count)
+                        .zip(&passes)
+                        .zip(row_sums.iter_mut())
+                        .zip(&histograms)
                     {
-                        let x = x0 + i as u32;
-                        // The pixel's pass value: the mean of its camera samples of this pass.
-                        value /= per_pass as f32;
-                        while let Some((_, s)) = splats.next_if(|(p, _)| *p == row_start + x) {
-                            value += *s;
+                        let mut splats = data.splats(row.y).iter().peekable();
+                        let row_start = row.y * width as u32;
+                        // Octets of neighbouring pixels: their paths of the same camera sample are traced
+                        // together (see `Integrator::radiance_octet`).
+                        for x0 in (0..row.width()).step_by(LANES) {
+                            let lanes = (row.width() - x0).min(LANES as u32) as usize;
+                            let mut values = [Vec3::ZERO; LANES];
+                            let mut residual = [0u64; LANES];
+                            for sample in 0..per_pass {
+                                let index = (pass * per_pass as u64 + sample as u64)
+                                    .min(u32::MAX as u64)
+                                    as u32;
+                                let (mut streams, rays) =
+                                    camera_octet(sampler, camera, x0, row.y, lanes, index);
+                                let mut out = [Vec3::ZERO; LANES];
+                                integrator.radiance_octet(
+                                    scene,
+                                    data,
+                                    sample,
+                                    &rays[..lanes],
+                                    &mut streams[..lanes],
+                                    &mut counts,
+                                    &mut out[..lanes],
+                                    &mut residual[..lanes],
+                                );
+                                for (v, o) in values.iter_mut().zip(out) {
+                                    *v += o;
+                                }
+                            }
+                            for (i, (mut value, residual)) in
+                                values.into_iter().zip(residual).take(lanes).enumerate()
+                            {
+                                let x = x0 + i as u32;
+                                // The pixel's pass value: the mean of its camera samples of this pass.
+                                value /= per_pass as f32;
+                                while let Some((_, s)) =
+                                    splats.next_if(|(p, _)| *p == row_start + x)
+                                {
+                                    value += *s;
+                                }
+                                // A non-finite or negative sample is a bug somewhere below. It is counted,
+                                // and kept, so that it shows in the image and fails the tests; never scrubbed.
+                                if !(value.is_finite() && value.min_element() >= 0.0) {
+                                    counts.invalid_samples += 1;
+                                }
+                                row.add(x, value);
+                                row_histogram.record(value);
+                                *row_sum += value.as_dvec3();
+                                residual_row[x as usize] += residual;
+                            }
                         }
-                        // A non-finite or negative sample is a bug somewhere below. It is counted,
-                        // and kept, so that it shows in the image and fails the tests; never scrubbed.
-                        if !(value.is_finite() && value.min_element() >= 0.0) {
-                            counts.invalid_samples += 1;
-                        }
-                        row.add(x, value);
-                        histogram.record(value);
-                        *row_sum += value.as_dvec3();
-                        residual_row[x as usize] += residual;
+                        row_histogram.flush_into(histogram);
                     }
-                }
-            }
+                },
+            );
             (counts, row_sums)
         })
         .collect::<Vec<_>>();

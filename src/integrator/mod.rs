@@ -245,6 +245,7 @@ impl Integrator {
 
     /// Radiance estimate along camera ray `ray` for camera sample `sample` (of
     /// [`Self::samples_per_pass`]) of the pass whose data is `pass`.
+    #[inline(always)]
     pub fn radiance(
         &self,
         scene: &Scene,
@@ -267,7 +268,12 @@ impl Integrator {
     /// stream: `out[i]` for `rays[i]`, whose residual rays are added to `residual[i]`. Instant
     /// radiosity traces them as one wavefront (a shared VPL gather); the path tracer one by one.
     /// Either way each value is bitwise what [`Integrator::radiance`] gives it alone.
+    ///
+    /// Always inlined, as is the path tracer below it: the render loop runs in AVX2 code, and each
+    /// out-of-line baseline x86-64 layer between it and the integrator's own AVX2 code costs a
+    /// call and a `vzeroupper` per path.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     pub fn radiance_octet(
         &self,
         scene: &Scene,

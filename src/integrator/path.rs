@@ -84,7 +84,9 @@ impl PathTracer {
     /// Radiance arriving along `ray` at the camera.
     ///
     /// Compiled twice, for baseline x86-64 and for AVX2 + FMA, and chosen at run time
-    /// ([`crate::simd`]); both give bitwise the same value.
+    /// ([`crate::simd`]); both give bitwise the same value. Inlined into the render loop, itself
+    /// AVX2 code there, so the trampoline's call folds away.
+    #[inline(always)]
     pub fn radiance(
         &self,
         scene: &Scene,

@@ -91,6 +91,7 @@ impl Cutout {
 
 impl MaterialMaps {
     /// True when some map changes the BSDF (cut-outs do not).
+    #[inline]
     pub fn changes_bsdf(&self) -> bool {
         self.kd.is_some() || self.ks.is_some() || self.ns.is_some()
     }
@@ -328,11 +329,20 @@ impl Material {
 
     /// The BSDF at texture coordinates `uv`: [`Material::bsdf`] with every map applied (Kd, Ks
     /// and Ns multiplied by their texture values). Untextured materials return `bsdf` itself.
+    #[inline]
     pub fn bsdf_at(&self, uv: Vec2, textures: &[Texture]) -> Bsdf {
-        let m = &self.maps;
-        if !m.changes_bsdf() {
+        // The untextured case inline (the integrators' AVX2 code would otherwise call the
+        // baseline x86-64 build of this function at every vertex), the maps out of line.
+        if !self.maps.changes_bsdf() {
             return self.bsdf;
         }
+        self.textured_bsdf(uv, textures)
+    }
+
+    /// [`Material::bsdf_at`] for a material whose maps change its BSDF.
+    #[inline(never)]
+    fn textured_bsdf(&self, uv: Vec2, textures: &[Texture]) -> Bsdf {
+        let m = &self.maps;
         let colour =
             |map: Option<TextureMap>, c: Vec3| map.map_or(c, |t| c * t.colour(textures, uv));
         match self.bsdf {

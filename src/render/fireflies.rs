@@ -17,7 +17,7 @@
 //!   wall, about 6–7 stops in the Cornell box) stays below it; the G → ∞ splotches of unbounded
 //!   VPLs lie far above it. A visible emitter much smaller than a pixel (a point of radiance 1e8)
 //!   is counted: it is an outlier of the pass, which is what the count reports.
-//! - **A histogram of quarter stops**, filled with atomic counters by the row tasks: the
+//! - **A histogram of quarter stops**, counted per row and added to shared atomic counters: the
 //!   threshold needs the median of the whole pass, and a histogram gives the median and the
 //!   count above any bin in one read, with memory independent of the film size (and counts are
 //!   sums, so the result does not depend on thread scheduling). The price is that the median is
@@ -42,9 +42,84 @@ pub fn luminance(v: Vec3) -> f32 {
     0.2126 * v.x + 0.7152 * v.y + 0.0722 * v.z
 }
 
-/// Quarter-stop histogram of one pass's positive, finite pixel luminances.
+/// Smallest 23-bit mantissa fraction t with 1 + t/2²³ ≥ 2^(j/4), for j = 1, 2, 3: the quarter-stop
+/// boundaries inside one octave (each 2^(j/4) is irrational, so no f32 equals one).
+const QUARTER_STOP_MANTISSAS: [u32; 3] = [1_587_185, 3_474_676, 5_719_293];
+
+/// ⌊4 log₂ y⌋ + [`OFFSET`] for a positive finite `y`, from its bits: exact (log2f and a multiply
+/// round near the boundaries), and without the two libm calls that cost about 1 % of the path
+/// tracer's time when done for every pixel.
+#[inline]
+fn bin(y: f32) -> usize {
+    // Subnormals: scale by 2⁶⁴ (exact) and take 64 stops off.
+    let (bits, scaled_stops) = if y < f32::MIN_POSITIVE {
+        ((y * 18_446_744_073_709_551_616.0).to_bits(), 64)
+    } else {
+        (y.to_bits(), 0)
+    };
+    let exponent = (bits >> 23) as i32 - 127 - scaled_stops;
+    let mantissa = bits & 0x7f_ffff;
+    let quarter = QUARTER_STOP_MANTISSAS
+        .iter()
+        .filter(|&&t| mantissa >= t)
+        .count() as i32;
+    (BINS_PER_STOP * exponent + quarter + OFFSET).clamp(0, BINS as i32 - 1) as usize
+}
+
+/// Quarter-stop histogram of one pass's positive, finite pixel luminances, shared by the row
+/// tasks. A row counts into its own [`RowHistogram`] and adds it here once: one atomic add per
+/// pixel made the two threads' cores pass the bins' cache lines back and forth (the atomic was
+/// 0.7 % of the path tracer's time).
 pub(crate) struct PassHistogram {
     bins: Vec<AtomicU32>,
+}
+
+/// One row's counts for one pass at a time, added to a [`PassHistogram`] by
+/// [`RowHistogram::flush_into`].
+pub(crate) struct RowHistogram {
+    bins: Vec<u32>,
+    /// The bins touched since the last flush, `lowest ..= highest` (empty when lowest > highest).
+    lowest: usize,
+    highest: usize,
+}
+
+impl RowHistogram {
+    /// An empty row histogram.
+    pub fn new() -> Self {
+        RowHistogram {
+            bins: vec![0; BINS],
+            lowest: BINS,
+            highest: 0,
+        }
+    }
+
+    /// Adds one pixel's pass value (zero, negative and non-finite luminances are not counted).
+    #[inline]
+    pub fn record(&mut self, value: Vec3) {
+        let y = luminance(value);
+        if y > 0.0 && y.is_finite() {
+            let b = bin(y);
+            self.bins[b] += 1;
+            self.lowest = self.lowest.min(b);
+            self.highest = self.highest.max(b);
+        }
+    }
+
+    /// Adds the counts to `pass` and empties this histogram.
+    pub fn flush_into(&mut self, pass: &PassHistogram) {
+        if self.lowest > self.highest {
+            return;
+        }
+        let range = self.lowest..=self.highest;
+        for (count, total) in self.bins[range.clone()].iter_mut().zip(&pass.bins[range]) {
+            if *count > 0 {
+                total.fetch_add(*count, Ordering::Relaxed);
+                *count = 0;
+            }
+        }
+        self.lowest = BINS;
+        self.highest = 0;
+    }
 }
 
 impl PassHistogram {
@@ -52,18 +127,6 @@ impl PassHistogram {
     pub fn new() -> Self {
         PassHistogram {
             bins: (0..BINS).map(|_| AtomicU32::new(0)).collect(),
-        }
-    }
-
-    /// Adds one pixel's pass value (zero, negative and non-finite luminances are not counted).
-    #[inline]
-    pub fn record(&self, value: Vec3) {
-        let y = luminance(value);
-        if y > 0.0 && y.is_finite() {
-            // floor(4 log2 y) + OFFSET is within 0..BINS for every positive finite f32.
-            let bin = ((BINS_PER_STOP as f32 * y.log2()).floor() as i32 + OFFSET)
-                .clamp(0, BINS as i32 - 1) as usize;
-            self.bins[bin].fetch_add(1, Ordering::Relaxed);
         }
     }
 
@@ -98,9 +161,12 @@ mod tests {
 
     fn count(values: &[f32]) -> u64 {
         let h = PassHistogram::new();
+        let mut row = RowHistogram::new();
         for &v in values {
-            h.record(Vec3::splat(v));
+            row.record(Vec3::splat(v));
         }
+        row.flush_into(&h);
+        row.flush_into(&h); // a second flush of an empty row adds nothing
         h.fireflies()
     }
 
@@ -137,5 +203,29 @@ mod tests {
         assert_eq!(count(&values), 0);
         // Extremes of the f32 range land in the histogram without overflow.
         assert_eq!(count(&[1e-40, 1e38]), 1);
+    }
+
+    #[test]
+    fn bins_are_exact_quarter_stops() {
+        // The boundaries' mantissas: the first f32 at or above 2^(j/4) in [1, 2).
+        for (j, &t) in QUARTER_STOP_MANTISSAS.iter().enumerate() {
+            let boundary = 2f64.powf((j + 1) as f64 / 4.0);
+            let at = f32::from_bits(127 << 23 | t) as f64;
+            let below = f32::from_bits(127 << 23 | (t - 1)) as f64;
+            assert!(below < boundary && boundary <= at, "boundary {j}");
+        }
+        // Against floor(4 log2 y) in f64 (which has the headroom to be right away from the
+        // boundaries), over normal and subnormal values.
+        let mut y = f32::from_bits(1);
+        while y.is_finite() {
+            let expected = (4.0 * (y as f64).log2()).floor() as i32 + OFFSET;
+            assert_eq!(bin(y) as i32, expected, "y = {y:e}");
+            y *= 1.37;
+            y = f32::from_bits(y.to_bits() + 1);
+        }
+        assert_eq!(bin(1.0) as i32, OFFSET);
+        assert_eq!(bin(f32::MAX) as i32, OFFSET + 4 * 127 + 3);
+        assert!(bin(f32::MAX) < BINS);
+        assert_eq!(bin(f32::from_bits(1)) as i32, OFFSET - 4 * 149);
     }
 }

@@ -194,6 +194,9 @@ impl Sampler {
     }
 
     /// Stream of pixel `(x, y)`'s sample number `index`, at dimension 0.
+    // Always inlined: the render loop runs in AVX2 code (`simd`), and out of line this would run
+    // its baseline x86-64 build.
+    #[inline(always)]
     pub fn pixel_sample(&self, x: u32, y: u32, index: u32) -> SampleStream {
         let camera = self.camera_key;
         let pixel_key = hash_combine(hash_combine(camera, x as u64), y as u64);

@@ -350,6 +350,7 @@ impl Scene {
     /// The BSDF at a hit: the material's, with its texture maps evaluated at the hit's `uv`.
     /// Every BSDF evaluation of the integrators goes through here, so textures act alike on
     /// camera paths, light paths (VPLs), residual and specular-gather rays.
+    #[inline]
     pub fn bsdf_at(&self, hit: &SurfaceHit) -> Bsdf {
         self.materials[hit.material as usize].bsdf_at(hit.uv, &self.textures)
     }
