@@ -620,6 +620,12 @@ fn render_passes(
     let traced = film
         .rows_mut()
         .zip(residual_rays.par_chunks_mut(width.max(1)))
+        // One row per task. Rayon's adaptive splitting otherwise stops at about a quarter of the
+        // film per task on 2 threads, and a thread that finished its share could only wait for
+        // the other's last quarter: perf sched showed one thread idle for about 40 ms at the end
+        // of a 240 ms batch, 5-6 % of the CPU time of a `--time` render (docs/performance.md,
+        // "Fourteenth round"). A row is 1-2 ms of work, so the tasks' overhead is negligible.
+        .with_max_len(1)
         .map(|(mut row, residual_row)| {
             let mut counts = RayCounts::default();
             let mut row_sums = vec![DVec3::ZERO; count as usize];
