@@ -610,6 +610,7 @@ impl Accel {
     ///
     /// # Panics
     /// If the slices differ in length (a caller bug, like `copy_from_slice`).
+    #[inline]
     pub fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
         assert_eq!(
             rays.len(),

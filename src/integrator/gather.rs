@@ -314,7 +314,10 @@ impl ContributionTable {
         }
         const MARGIN: f32 = 1.0 - 1.0 / 1024.0;
         let (w, bound) = (&self.weak_sum, &self.weak_bound);
-        std::array::from_fn(|l| {
+        // A loop, not `std::array::from_fn`: its closure stayed out of line, compiled for baseline
+        // x86-64 inside the AVX2 octet (1 % of `ir`'s time in perf).
+        let mut sums = [Vec3::ZERO; 8];
+        for (l, sum) in sums.iter_mut().enumerate() {
             // 0 where no strong row was traced (0/0) or a luminance is not finite.
             let share = seen[l] / total[l];
             let mut alpha = if (0.0..=1.0).contains(&share) {
@@ -330,8 +333,9 @@ impl ContributionTable {
                     alpha = floor / reach[k];
                 }
             }
-            strong[l] + weak_seen[l] + alpha * (w_l - weak_traced[l])
-        })
+            *sum = strong[l] + weak_seen[l] + alpha * (w_l - weak_traced[l]);
+        }
+        sums
     }
 
     /// Shadow-ray culling, unbiased, a row at a time. With Y_jl the luminance of row j's term

@@ -295,6 +295,7 @@ struct Receiver {
 }
 
 impl Receiver {
+    #[inline]
     fn new(v: &Vertex) -> Self {
         let y = &v.hit;
         let frame = Frame::from_normal(y.ns);
@@ -766,8 +767,10 @@ impl InstantRadiosity {
     }
 
     /// The second half of a camera-path vertex: one lobe sampled, a chain lobe continuing the
-    /// chain, a connectable one the residual ray; false when the path ends here.
-    #[inline]
+    /// chain, a connectable one the residual ray; false when the path ends here. Always inlined
+    /// into the octet's AVX2 code: with `LobeSplit::sample` inlined into it, the compiler left it
+    /// out of line, compiled for baseline x86-64 (6 % of `ir`'s time in perf).
+    #[inline(always)]
     fn leave(
         &self,
         pass: &VplPass,

@@ -121,6 +121,9 @@ impl LobeSplit {
     }
 
     /// One lobe, then one direction from it; `None` when the drawn direction does not exist.
+    /// Always inlined: `ir`'s camera paths call it from AVX2 code, and out of line it ran its
+    /// baseline x86-64 build (2 % of `ir`'s time in perf).
+    #[inline(always)]
     pub fn sample(
         &self,
         bsdf: &Bsdf,

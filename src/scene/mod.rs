@@ -296,6 +296,7 @@ impl Scene {
     }
 
     /// Closest hits of many rays (batched through Embree where that is faster).
+    #[inline]
     pub fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<SurfaceHit>]) {
         // Embree's hits go through a stack buffer, a chunk at a time: no allocation per call.
         const CHUNK: usize = 64;
