@@ -560,7 +560,7 @@ fn check_pass_range(settings: &RenderSettings) -> Result<u64> {
 }
 
 /// The sample streams and camera rays of camera sample `index` of the pixels `x0 .. x0 + lanes`
-/// of row `y` (lanes ≥ 1; the entries from `lanes` on repeat the last pixel's and are not used).
+/// of row `y` (lanes ≥ 1; the entries from `lanes` on are copies of the first pixel's, unused).
 /// Each stream is left after its film dimensions. A loop, not `std::array::from_fn`, whose
 /// closure is kept out of line and then runs baseline x86-64 code inside the AVX2 row loop
 /// (4 % of the path tracer's time in perf).
