@@ -643,8 +643,8 @@ fn render_passes(
                     {
                         let mut splats = data.splats(row.y).iter().peekable();
                         let row_start = row.y * width as u32;
-                        // Octets of neighbouring pixels: their paths of the same camera sample are traced
-                        // together (see `Integrator::radiance_octet`).
+                        // Octets of neighbouring pixels: their paths of the same camera sample
+                        // are traced together (see `Integrator::radiance_octet`).
                         for x0 in (0..row.width()).step_by(LANES) {
                             let lanes = (row.width() - x0).min(LANES as u32) as usize;
                             let mut values = [Vec3::ZERO; LANES];
@@ -674,15 +674,17 @@ fn render_passes(
                                 values.into_iter().zip(residual).take(lanes).enumerate()
                             {
                                 let x = x0 + i as u32;
-                                // The pixel's pass value: the mean of its camera samples of this pass.
+                                // The pixel's pass value: the mean of its camera samples of this
+                                // pass.
                                 value /= per_pass as f32;
                                 while let Some((_, s)) =
                                     splats.next_if(|(p, _)| *p == row_start + x)
                                 {
                                     value += *s;
                                 }
-                                // A non-finite or negative sample is a bug somewhere below. It is counted,
-                                // and kept, so that it shows in the image and fails the tests; never scrubbed.
+                                // A non-finite or negative sample is a bug somewhere below. It is
+                                // counted, and kept, so that it shows in the image and fails the
+                                // tests; never scrubbed.
                                 if !(value.is_finite() && value.min_element() >= 0.0) {
                                     counts.invalid_samples += 1;
                                 }
