@@ -42,6 +42,7 @@ from __future__ import annotations
 import argparse
 import datetime
 import hashlib
+import json
 import os
 import re
 import resource
@@ -281,6 +282,10 @@ def read_exr(path: Path):
     image = np.array(bitmap, dtype=np.float64)[..., :3]
     return image, {k: meta[k] for k in meta.keys()}
 
+
+RESULTS: list[dict] = []
+"""Every timed render's numbers, written beside the report as JSON (`--out` with `.json`), for
+scripts/peer-alternate to read."""
 
 RADIANT_ARGS: list[str] = []
 """Extra `radiant render` flags for every radiant render (`--radiant-args`)."""
@@ -619,6 +624,18 @@ def main(argv=None):
                 r["rmse_all"], r["raw_all"], r["rmse_all_own"] = rmse(r["image"], ref, keep_all)
                 r["rmse_ne"], r["raw_ne"], r["rmse_ne_own"] = rmse(r["image"], ref, keep_ne)
             base = rows[0]
+            for r in rows:
+                RESULTS.append({
+                    "scene": scene.name, "resolution": [w, h], "budget": budget,
+                    "method": r["method"], "seconds": r["seconds"], "spp": r["spp"],
+                    "samples_per_second": r["samples"] / r["seconds"], "cores": r["cores"],
+                    "rmse_all": r["rmse_all"], "rmse_non_emitter": r["rmse_ne"],
+                    "samples_per_second_ratio": (r["samples"] / r["seconds"])
+                    / (base["samples"] / base["seconds"]),
+                    "rmse_non_emitter_ratio": r["rmse_ne"] / base["rmse_ne"]
+                    if base["rmse_ne"] > 0.0 else None,
+                    "off_budget": off_budget(r["seconds"], budget).strip(" ()") or None,
+                })
             lines.append(f"### {budget:g} s, {args.threads} threads")
             lines.append("")
             lines.append("| method | seconds | setup s | spp | samples/s | cores used | RMSE all "
@@ -663,6 +680,7 @@ def write_report(args, started, commit, host, load_before, sections, final):
     text = "\n".join(head) + "\n" + "\n".join(sections)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(text)
+    args.out.with_suffix(".json").write_text(json.dumps(RESULTS, indent=1))
     if final:
         print(text)
         log(f"wrote {args.out}")
