@@ -623,7 +623,7 @@ fn render_passes(
         // One row per task. Rayon's adaptive splitting otherwise stops at about a quarter of the
         // film per task on 2 threads, and a thread that finished its share could only wait for
         // the other's last quarter: perf sched showed one thread idle for about 40 ms at the end
-        // of a 240 ms batch, 5-6 % of the CPU time of a `--time` render (docs/performance.md,
+        // of a 240 ms batch: 186 ms of the 4.2 CPU-s of a 2 s render, 4.4 % (docs/performance.md,
         // "Fourteenth round"). A row is 1-2 ms of work, so the tasks' overhead is negligible.
         .with_max_len(1)
         .map(|(mut row, residual_row)| {
@@ -632,7 +632,8 @@ fn render_passes(
             let mut row_histogram = fireflies::RowHistogram::new();
             // The row loop in AVX2 + FMA where the CPU has them (`simd`), with the camera ray,
             // the pixel's sample stream and the film update inlined: compiled for baseline
-            // x86-64 it was 10 % of the path tracer's time (perf, Cornell box 256²).
+            // x86-64, the row closure held 8.2 % of perf's samples of the path tracer (Cornell
+            // box 256²), the out-of-line `Sampler::pixel_sample` another 1.3 %.
             simd::with_avx2_fma(
                 #[inline(always)]
                 || {

@@ -85,7 +85,8 @@ impl PathTracer {
     ///
     /// Compiled twice, for baseline x86-64 and for AVX2 + FMA, and chosen at run time
     /// ([`crate::simd`]); both give bitwise the same value. Inlined into the render loop, itself
-    /// AVX2 code there, so the trampoline's call folds away.
+    /// AVX2 code, so no baseline layer sits between the two; the path's own trampoline stays one
+    /// call per camera sample (the compiler keeps it out of line).
     #[inline(always)]
     pub fn radiance(
         &self,

@@ -47,8 +47,8 @@ pub fn luminance(v: Vec3) -> f32 {
 const QUARTER_STOP_MANTISSAS: [u32; 3] = [1_587_185, 3_474_676, 5_719_293];
 
 /// ⌊4 log₂ y⌋ + [`OFFSET`] for a positive finite `y`, from its bits: exact (log2f and a multiply
-/// round near the boundaries), and without the two libm calls that cost about 1 % of the path
-/// tracer's time when done for every pixel.
+/// round near the boundaries), and without the libm calls `log2f` (0.6 % of perf's samples of
+/// the path tracer, one per pixel and pass) and `floor`.
 #[inline]
 fn bin(y: f32) -> usize {
     // Subnormals: scale by 2⁶⁴ (exact) and take 64 stops off.

@@ -26,10 +26,11 @@ pub fn square_to_uniform_disk_concentric(u: Vec2) -> Vec2 {
 }
 
 /// (sin(πt/4), cos(πt/4)) for |t| ≤ 1, by polynomials in t² fitted (near-minimax over [−1, 1])
-/// for this range: at most 1.7 ulp from the exact values for sin and 1.3 ulp for cos (tested
-/// below), where `((PI / 4.0) * t).sin()` is 1.9 ulp off through the rounding of its argument.
-/// Inlined, they spare the path tracer an out-of-line libm `sincosf` per diffuse bounce (2.5 % of
-/// its time in perf, Cornell box).
+/// for this range: at most 1.7 ulp from the exact values for sin and 1.3 ulp for cos over about
+/// 2·10⁶ points of [−1, 1] (the test below holds both under 2 ulp), where
+/// `((PI / 4.0) * t).sin()` is 1.9 ulp off through the rounding of its argument. Inlined, they
+/// spare the path tracer an out-of-line libm `sincosf` per diffuse bounce (2.4–2.7 % of perf's
+/// samples, Cornell box).
 #[inline]
 pub fn sin_cos_quarter_pi(t: f32) -> (f32, f32) {
     let z = t * t;
