@@ -14,6 +14,8 @@
 //! ([`crate::simd`]).
 
 use crate::material::luminance;
+#[cfg(target_arch = "x86_64")]
+mod avx2;
 use crate::vpl::UniformVpl;
 use glam::Vec3;
 
@@ -32,8 +34,9 @@ pub(super) struct ReceiverLanes {
     pub wo_z: [f32; 8],
     /// ρ/π of a diffuse receiver.
     pub albedo: [[f32; 8]; 3],
-    /// The lane holds a diffuse receiver whose ρ/π contributes: computed here.
-    pub active: [bool; 8],
+    /// The lane holds a diffuse receiver whose ρ/π contributes (a [`LaneMask`] word): computed
+    /// here.
+    pub active: LaneMask,
 }
 
 impl ReceiverLanes {
@@ -60,7 +63,7 @@ impl ReceiverLanes {
         }
         self.side[l] = side;
         self.wo_z[l] = wo_z;
-        self.active[l] = true;
+        self.active[l] = LIVE;
     }
 }
 
@@ -124,14 +127,14 @@ pub(super) fn uniform_contribution(
 }
 
 /// [`uniform_contribution`] of `vpl` at the active lanes of `r`, bound `b`, into one row of
-/// the table: `live[l]` when lane l's contribution exists and is worth a shadow ray, `value`
+/// the table: `live[l]` set when lane l's contribution exists and is worth a shadow ray, `value`
 /// its c (written in place, rather than a 104-byte row returned and copied into the table).
 #[inline(always)]
 pub(super) fn uniform_contributions(
     vpl: &UniformVpl,
     r: &ReceiverLanes,
     b: f32,
-    live: &mut [bool; 8],
+    live: &mut LaneMask,
     value: &mut [[f32; 8]; 3],
 ) {
     // A copy, so the compiler sees the VPL fixed while the row is written. Without it and the
@@ -150,20 +153,72 @@ pub(super) fn uniform_contributions(
             lane(&r.albedo),
             b,
         );
-        live[l] = r.active[l] & m;
+        live[l] = r.active[l] & mask_of(m);
         for k in 0..3 {
             value[k][l] = c[k];
         }
     }
 }
 
-/// The lanes set in `live`, as bits: the eight 0/1 bytes gathered into the top byte by one
-/// multiplication (byte i meets bit 7 − i of the constant's byte 7 − i at bit 56 + i, and no two
-/// partial products share a bit, so nothing carries).
+/// [`uniform_contributions`] and then the row's [`row_luminance`] into `y`: in AVX2 where the
+/// CPU has it ([`avx2::uniform_row`], bitwise the same).
 #[inline(always)]
-pub(super) fn lane_mask(live: &[bool; 8]) -> u8 {
-    const GATHER: u64 = 0x0102_0408_1020_4080;
-    (u64::from_le_bytes(live.map(u8::from)).wrapping_mul(GATHER) >> 56) as u8
+pub(super) fn uniform_row(
+    vpl: &UniformVpl,
+    r: &ReceiverLanes,
+    b: f32,
+    live: &mut LaneMask,
+    value: &mut [[f32; 8]; 3],
+    y: &mut [f32; 8],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::avx2_fma() {
+        // SAFETY: `avx2_fma` has checked that the CPU has AVX2.
+        #[allow(unsafe_code)]
+        unsafe {
+            avx2::uniform_row(vpl, r, b, live, value, y)
+        };
+        return;
+    }
+    uniform_contributions(vpl, r, b, live, value);
+    *y = row_luminance(live, value);
+}
+
+/// A row's lanes as words, all ones where the lane is set and 0 where not: the form the lanes'
+/// comparisons produce and their selects and masks consume, so no lane loop converts them.
+/// (As bytes, `[bool; 8]`, each row was packed after its comparisons and unpacked again in
+/// culling's loops: docs/performance.md, "Fifteenth round".)
+pub(super) type LaneMask = [u32; 8];
+
+/// A set lane of a [`LaneMask`].
+pub(super) const LIVE: u32 = u32::MAX;
+
+/// `b` as a [`LaneMask`] word.
+#[inline(always)]
+pub(super) fn mask_of(b: bool) -> u32 {
+    u32::from(b).wrapping_neg()
+}
+
+/// The lanes set in `live`, as bits (lane l at bit l): the words' top bits.
+#[inline(always)]
+pub(super) fn lane_mask(live: &LaneMask) -> u8 {
+    let mut bits = 0u8;
+    for (l, &m) in live.iter().enumerate() {
+        bits |= ((m >> 31) as u8) << l;
+    }
+    bits
+}
+
+/// The luminance of each lane's c in a row, 0 where the lane is not live (a lane without a
+/// contribution may hold a NaN: a select, not a product).
+#[inline(always)]
+pub(super) fn row_luminance(live: &LaneMask, value: &[[f32; 8]; 3]) -> [f32; 8] {
+    let mut y = [0.0f32; 8];
+    for l in 0..8 {
+        let lum = luminance(Vec3::new(value[0][l], value[1][l], value[2][l]));
+        y[l] = f32::from_bits(lum.to_bits() & live[l]);
+    }
+    y
 }
 
 /// The indices of the bits set in `mask`, in increasing order.
@@ -198,9 +253,10 @@ fn max8(q: [f32; 8]) -> f32 {
 pub(super) struct ContributionTable {
     /// c = L_j f min{G, b} by row, channel and lane (divided by p where culling kept it).
     pub value: Vec<[[f32; 8]; 3]>,
-    /// By row and lane: c exists and waits for its shadow ray.
-    pub live: Vec<[bool; 8]>,
-    /// By row and lane: the luminance of c (culling's scratch).
+    /// By row, a lane set where c exists and waits for its shadow ray.
+    pub live: Vec<LaneMask>,
+    /// By row and lane: the luminance of c, 0 where not live (for culling), written with the
+    /// row ([`ContributionTable::rows`]).
     luminance: Vec<[f32; 8]>,
     /// The rows whose shadow rays are traced, in row order, with their live lanes as bits and
     /// whether the row is weak (kept by culling's roulette, weighted 1/p)
@@ -218,19 +274,38 @@ pub(super) struct ContributionTable {
 }
 
 impl ContributionTable {
-    /// `n` rows to be written in place, their previous contents stale (the buffers only grow).
+    /// `n` rows to be written in place, their previous contents stale (the buffers only grow):
+    /// each row's live lanes, its values, and its [`row_luminance`], to be written once the
+    /// other two are final (in the same loop, while the row is in cache and registers, where a
+    /// pass of its own over the table cost a quarter of culling's instructions).
     #[inline(always)]
-    pub fn rows(&mut self, n: usize) -> impl Iterator<Item = (&mut [bool; 8], &mut [[f32; 8]; 3])> {
-        self.live.resize(n, [false; 8]);
+    pub fn rows(
+        &mut self,
+        n: usize,
+    ) -> impl Iterator<Item = (&mut LaneMask, &mut [[f32; 8]; 3], &mut [f32; 8])> {
+        self.live.resize(n, [0; 8]);
         self.value.resize(n, [[0.0; 8]; 3]);
-        self.live.iter_mut().zip(self.value.iter_mut())
+        self.luminance.resize(n, [0.0; 8]);
+        self.live
+            .iter_mut()
+            .zip(self.value.iter_mut())
+            .zip(self.luminance.iter_mut())
+            .map(|((live, value), y)| (live, value, y))
     }
 
     /// Appends the row of one VPL (the tests build tables this way).
     #[cfg(test)]
     pub fn push(&mut self, live: [bool; 8], value: [[f32; 8]; 3]) {
+        let live = live.map(mask_of);
+        self.luminance.push(row_luminance(&live, &value));
         self.live.push(live);
         self.value.push(value);
+    }
+
+    /// Lane `l` of row `j` is live.
+    #[cfg(test)]
+    pub fn is_live(&self, j: usize, l: usize) -> bool {
+        self.live[j][l] != 0
     }
 
     /// Row `j`'s contribution to lane `l`.
@@ -363,101 +438,46 @@ impl ContributionTable {
         // Lane-parallel (the AVX2 build runs each row 8 wide); plain loops and selects, because
         // an iterator adapter's `fold` can stay out of line, outside the AVX2 code, and a
         // short-circuit `&&` is a branch per lane. Each row's luminance is computed once.
-        self.luminance.clear();
         // Written by index, then cut to length: a `push` in the decision loop kept the
         // compiler from running its lane loops 8 wide.
         self.traced.resize(self.live.len(), (0, 0, false));
-        let mut traced = 0;
+        // C_l, from the rows' luminances (0 where a lane is not live: neither weak nor strong
+        // below).
         let mut threshold = [0.0f32; 8];
-        for (live, value) in self.live.iter().zip(&self.value) {
-            // A select, not a product: a lane without a contribution may hold a NaN. Its
-            // luminance is 0, so it is neither weak nor strong below.
-            let y: [f32; 8] = std::array::from_fn(|l| {
-                let y = luminance(Vec3::new(value[0][l], value[1][l], value[2][l]));
-                if live[l] {
-                    y
-                } else {
-                    0.0
-                }
-            });
+        for y in &self.luminance {
             for l in 0..8 {
                 threshold[l] += y[l];
             }
-            self.luminance.push(y);
         }
         for th in &mut threshold {
             *th = if th.is_finite() { *th * t } else { 0.0 };
         }
         // 1/(t·C_l): finite wherever a term is weak (0 < Y < t·C_l).
         let inverse: [f32; 8] = std::array::from_fn(|l| 1.0 / threshold[l]);
-        let mut weak_sum = [[0.0f32; 8]; 3];
-        // The largest c/p of each lane and channel over the weak rows.
-        let mut largest = [[0.0f32; 8]; 3];
-        let mut cumulative = 0.0f32;
-        for (j, ((live, value), y)) in self
-            .live
-            .iter_mut()
-            .zip(&mut self.value)
-            .zip(&self.luminance)
-            .enumerate()
-        {
-            // q_l = Y/(t·C_l) at a live lane with Y > 0 (∞ where C_l is 0 or not finite), ∞ at
-            // a live lane whose Y is not a positive number, 0 at a lane without a term: the row
-            // is weak exactly when every q is below 1, and then p is the largest. (Selects over
-            // the 8 lanes, so the row runs 8 wide; a bit per lane in a loop ran a lane at a
-            // time. The live mask is applied to the bits: a select on `live[l]` was compiled as
-            // a branch per lane around the product, docs/performance.md, "Seventh round".) No q
-            // is a NaN: Y > 0 excludes one, and 1/(t·C_l) is positive or +∞.
-            let mut q = [0.0f32; 8];
-            for l in 0..8 {
-                let weak = if y[l] > 0.0 {
-                    y[l] * inverse[l]
-                } else {
-                    f32::INFINITY
-                };
-                q[l] = f32::from_bits(weak.to_bits() & u32::from(live[l]).wrapping_neg());
+        let rows = Rows {
+            live: &mut self.live,
+            value: &mut self.value,
+            luminance: &self.luminance,
+        };
+        let roulette = Roulette::new(&mut self.traced, u);
+        #[cfg(target_arch = "x86_64")]
+        let decided = if crate::simd::avx2_fma() {
+            // SAFETY: `avx2_fma` has checked that the CPU has AVX2.
+            #[allow(unsafe_code)]
+            unsafe {
+                avx2::decide(rows, roulette, &inverse)
             }
-            let live_bits = lane_mask(live);
-            if live_bits == 0 {
-                continue; // nothing to trace
-            }
-            let p = max8(q);
-            if !(p < 1.0) {
-                self.traced[traced] = (j as u32, live_bits, false); // a strong term
-                traced += 1;
-                continue;
-            }
-            let scale = 1.0 / p;
-            // The live mask on the bits, as for q: a lane without a term may hold a NaN, and a
-            // select on `live[l]` ran this loop a lane at a time, with a branch per lane
-            // (docs/performance.md, "Ninth round").
-            let mask: [u32; 8] = std::array::from_fn(|l| u32::from(live[l]).wrapping_neg());
-            for k in 0..3 {
-                for l in 0..8 {
-                    let c = f32::from_bits(value[k][l].to_bits() & mask[l]);
-                    weak_sum[k][l] += c;
-                    let weighted = c * scale;
-                    largest[k][l] = if weighted > largest[k][l] {
-                        weighted
-                    } else {
-                        largest[k][l]
-                    };
-                }
-            }
-            let before = (cumulative + u).floor();
-            cumulative += p;
-            if (cumulative + u).floor() > before {
-                for channel in value.iter_mut() {
-                    for c in channel.iter_mut() {
-                        *c *= scale;
-                    }
-                }
-                self.traced[traced] = (j as u32, live_bits, true);
-                traced += 1;
-            } else {
-                *live = [false; 8];
-            }
-        }
+        } else {
+            decide(rows, roulette, &inverse)
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let decided = decide(rows, roulette, &inverse);
+        let Decided {
+            traced,
+            weak_sum,
+            largest,
+            cumulative,
+        } = decided;
         self.traced.truncate(traced);
         self.weak_sum = weak_sum;
         // ⌊P + u⌋ ≤ ⌊P + 1⌋ rows kept, also in floating point (u < 1 and rounding is
@@ -465,4 +485,154 @@ impl ContributionTable {
         let kept = (cumulative + 1.0).floor();
         self.weak_bound = largest.map(|channel| channel.map(|m| m * kept));
     }
+}
+
+/// The rows of a [`ContributionTable`] that culling's decisions read and write.
+pub(super) struct Rows<'a> {
+    pub live: &'a mut [LaneMask],
+    pub value: &'a mut [[[f32; 8]; 3]],
+    pub luminance: &'a [[f32; 8]],
+}
+
+impl<'a> Rows<'a> {
+    /// Each row's index, live lanes, values and luminances.
+    #[inline(always)]
+    pub fn each(
+        self,
+    ) -> impl Iterator<Item = (u32, &'a mut LaneMask, &'a mut [[f32; 8]; 3], &'a [f32; 8])> {
+        self.live
+            .iter_mut()
+            .zip(self.value.iter_mut())
+            .zip(self.luminance)
+            .enumerate()
+            .map(|(j, ((live, value), y))| (j as u32, live, value, y))
+    }
+}
+
+/// Culling's record of the rows to trace and of P, the sum of the weak rows' p: what both forms
+/// of the decisions share.
+pub(super) struct Roulette<'a> {
+    /// As long as the rows: the traced rows are written from the start.
+    rows: &'a mut [(u32, u8, bool)],
+    traced: usize,
+    cumulative: f32,
+    u: f32,
+}
+
+impl<'a> Roulette<'a> {
+    pub fn new(rows: &'a mut [(u32, u8, bool)], u: f32) -> Self {
+        Roulette {
+            rows,
+            traced: 0,
+            cumulative: 0.0,
+            u,
+        }
+    }
+
+    /// Row `j`, live lanes `bits`, is strong: traced.
+    #[inline(always)]
+    pub fn strong(&mut self, j: u32, bits: u8) {
+        self.rows[self.traced] = (j, bits, false);
+        self.traced += 1;
+    }
+
+    /// Row `j` is weak, of probability `p`: kept (recorded, and true) where ⌊P + u⌋ steps as p
+    /// joins P, systematic sampling over the rows in order.
+    #[inline(always)]
+    pub fn weak(&mut self, j: u32, bits: u8, p: f32) -> bool {
+        let before = (self.cumulative + self.u).floor();
+        self.cumulative += p;
+        let kept = (self.cumulative + self.u).floor() > before;
+        if kept {
+            self.rows[self.traced] = (j, bits, true);
+            self.traced += 1;
+        }
+        kept
+    }
+
+    /// With the weak rows' sums W_l and largest c/p.
+    #[inline(always)]
+    pub fn decided(self, weak_sum: [[f32; 8]; 3], largest: [[f32; 8]; 3]) -> Decided {
+        Decided {
+            traced: self.traced,
+            weak_sum,
+            largest,
+            cumulative: self.cumulative,
+        }
+    }
+}
+
+/// What [`ContributionTable::cull`]'s decisions leave besides the rows.
+pub(super) struct Decided {
+    /// Rows traced (the first entries of the [`Roulette`]'s rows).
+    pub traced: usize,
+    /// W_l by channel and lane.
+    pub weak_sum: [[f32; 8]; 3],
+    /// The largest c/p of each lane and channel over the weak rows.
+    pub largest: [[f32; 8]; 3],
+    /// P, the sum of the weak rows' p.
+    pub cumulative: f32,
+}
+
+/// Culling's decisions, a row at a time (see [`ContributionTable::cull`]), given 1/(t·C_l) by
+/// lane (`inverse`) and the culling number `u`: the portable form, and the reference for
+/// [`avx2::decide`], which gives bitwise the same.
+#[inline(always)]
+pub(super) fn decide(rows: Rows<'_>, mut roulette: Roulette<'_>, inverse: &[f32; 8]) -> Decided {
+    let mut weak_sum = [[0.0f32; 8]; 3];
+    // The largest c/p of each lane and channel over the weak rows.
+    let mut largest = [[0.0f32; 8]; 3];
+    for (j, live, value, y) in rows.each() {
+        let live_bits = lane_mask(live);
+        if live_bits == 0 {
+            continue; // nothing to trace (a quarter of the Cornell box's rows)
+        }
+        // q_l = Y/(t·C_l) at a live lane with Y > 0 (∞ where C_l is 0 or not finite), ∞ at
+        // a live lane whose Y is not a positive number, 0 at a lane without a term: the row
+        // is weak exactly when every q is below 1, and then p is the largest. (Selects over
+        // the 8 lanes, so the row runs 8 wide; a bit per lane in a loop ran a lane at a
+        // time. The live mask is applied to the bits: a select on `live[l]` was compiled as
+        // a branch per lane around the product, docs/performance.md, "Seventh round".) No q
+        // is a NaN: Y > 0 excludes one, and 1/(t·C_l) is positive or +∞.
+        let mut q = [0.0f32; 8];
+        for l in 0..8 {
+            let weak = if y[l] > 0.0 {
+                y[l] * inverse[l]
+            } else {
+                f32::INFINITY
+            };
+            q[l] = f32::from_bits(weak.to_bits() & live[l]);
+        }
+        let p = max8(q);
+        if !(p < 1.0) {
+            roulette.strong(j, live_bits);
+            continue;
+        }
+        let scale = 1.0 / p;
+        // The live mask on the bits, as for q: a lane without a term may hold a NaN, and a
+        // select on a lane's liveness ran this loop a lane at a time, with a branch per lane
+        // (docs/performance.md, "Ninth round").
+        for k in 0..3 {
+            for l in 0..8 {
+                let c = f32::from_bits(value[k][l].to_bits() & live[l]);
+                weak_sum[k][l] += c;
+                let weighted = c * scale;
+                largest[k][l] = if weighted > largest[k][l] {
+                    weighted
+                } else {
+                    largest[k][l]
+                };
+            }
+        }
+        if roulette.weak(j, live_bits, p) {
+            for channel in value.iter_mut() {
+                for c in channel.iter_mut() {
+                    *c *= scale;
+                }
+            }
+        } else {
+            *live = [0; 8];
+        }
+    }
+    roulette.decided(weak_sum, largest)
 }

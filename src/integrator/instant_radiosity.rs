@@ -76,7 +76,8 @@
 //! A render bounded by time alone takes passes of S = 1, N = 24 (`crate::render::ir_settings`).
 
 use super::gather::{
-    set_bits, uniform_contribution, uniform_contributions, ContributionTable, ReceiverLanes,
+    row_luminance, set_bits, uniform_contribution, uniform_row, ContributionTable, ReceiverLanes,
+    LIVE,
 };
 use super::residual_reach::ResidualReach;
 use super::{contributes, IrSettings, RayCounts};
@@ -990,7 +991,7 @@ impl InstantRadiosity {
         for (lane, r) in receivers.iter().enumerate() {
             if r.is_some() {
                 every |= 1 << lane;
-                if !lanes.active[lane] {
+                if lanes.active[lane] == 0 {
                     scalar |= 1 << lane;
                 }
             }
@@ -998,27 +999,32 @@ impl InstantRadiosity {
         // A VPL without a uniform view (one that radiates nothing worth a ray, or any VPL of a
         // pass built without views) takes the general path.
         let uniform = pass.subset_uniform(subset);
-        for (j, (vpl, (live, value))) in vpls.iter().zip(table.rows(vpls.len())).enumerate() {
+        for (j, (vpl, (live, value, y))) in vpls.iter().zip(table.rows(vpls.len())).enumerate() {
             let uniform = uniform.get(j).and_then(Option::as_ref);
             let one_by_one = match uniform {
                 Some(u) => {
-                    uniform_contributions(u, &lanes, self.bound, live, value);
+                    uniform_row(u, &lanes, self.bound, live, value, y);
                     scalar
                 }
                 None => {
-                    *live = [false; LANES];
+                    *live = [0; LANES];
                     every
                 }
             };
+            if one_by_one == 0 {
+                continue;
+            }
             for lane in set_bits(one_by_one) {
                 let Some(r) = &receivers[lane] else { continue };
                 if let Some(c) = self.unoccluded_contribution(scene, vpl, r) {
-                    live[lane] = true;
+                    live[lane] = LIVE;
                     value[0][lane] = c.x;
                     value[1][lane] = c.y;
                     value[2][lane] = c.z;
                 }
             }
+            // The lanes computed one at a time change the row's luminance.
+            *y = row_luminance(live, value);
         }
         // ---- shadow-ray culling: weak contributions traced with probability p, weighted 1/p --
         if self.shadow_cull > 0.0 {
@@ -1183,7 +1189,7 @@ fn vertex_samples(
 
 #[cfg(test)]
 mod tests {
-    use super::super::gather::lane_mask;
+    use super::super::gather::{lane_mask, mask_of, uniform_contributions};
     use super::*;
 
     #[test]
@@ -1299,7 +1305,7 @@ mod tests {
     fn lane_masks_gather_the_live_lanes_and_set_bits_lists_them() {
         for m in 0..=255u8 {
             let live: [bool; LANES] = std::array::from_fn(|l| m >> l & 1 == 1);
-            assert_eq!(lane_mask(&live), m);
+            assert_eq!(lane_mask(&live.map(mask_of)), m);
             let lanes: Vec<usize> = set_bits(m).collect();
             let expected: Vec<usize> = (0..LANES).filter(|&l| live[l]).collect();
             assert_eq!(lanes, expected);
@@ -1335,11 +1341,12 @@ mod tests {
         }
         let sum = |t: &ContributionTable, lane: usize| -> Vec3 {
             (0..t.live.len())
-                .filter(|&j| t.live[j][lane])
+                .filter(|&j| t.is_live(j, lane))
                 .map(|j| t.get(j, lane))
                 .sum()
         };
-        let count = |t: &ContributionTable, lane: usize| t.live.iter().filter(|l| l[lane]).count();
+        let count =
+            |t: &ContributionTable, lane: usize| t.live.iter().filter(|l| l[lane] != 0).count();
         let (expected0, expected5) = (sum(&table, 0).as_dvec3(), sum(&table, 5).as_dvec3());
         let n = 20_000;
         let (mut mean0, mut mean5, mut traced) = (glam::DVec3::ZERO, glam::DVec3::ZERO, 0usize);
@@ -1348,7 +1355,7 @@ mod tests {
             kept.cull(ir.shadow_cull, (i as f32 + 0.5) / n as f32);
             for (before, after) in table.live.iter().zip(&kept.live) {
                 assert!(
-                    *after == [false; LANES] || after == before,
+                    *after == [0; LANES] || after == before,
                     "a row is kept or dropped whole"
                 );
             }
@@ -1390,7 +1397,7 @@ mod tests {
         let expected: Vec<glam::DVec3> = (0..4)
             .map(|l| {
                 (0..rows)
-                    .filter(|&j| table.live[j][l] && seen(j, l))
+                    .filter(|&j| table.is_live(j, l) && seen(j, l))
                     .map(|j| table.get(j, l).as_dvec3())
                     .sum()
             })
@@ -1530,11 +1537,12 @@ mod tests {
             }
             for vpl in &vpls {
                 let uniform = UniformVpl::of(vpl).unwrap();
-                let (mut mask, mut value) = ([false; LANES], [[f32::NAN; LANES]; 3]);
+                let (mut mask, mut value) = ([0; LANES], [[f32::NAN; LANES]; 3]);
                 uniform_contributions(&uniform, &lanes, ir.bound(), &mut mask, &mut value);
                 for (l, r) in scalar.iter().enumerate() {
                     let expected = ir.unoccluded_contribution(&scene, vpl, r);
-                    let got = mask[l].then(|| Vec3::new(value[0][l], value[1][l], value[2][l]));
+                    let got =
+                        (mask[l] != 0).then(|| Vec3::new(value[0][l], value[1][l], value[2][l]));
                     assert_eq!(
                         got.map(|c| c.to_array().map(f32::to_bits)),
                         expected.map(|c| c.to_array().map(f32::to_bits)),
