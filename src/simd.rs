@@ -11,7 +11,8 @@
 //! Images do not depend on the choice: Rust never contracts `a·b + c` into a fused multiply-add
 //! on its own (only an explicit `mul_add` does, and the hot code has none), and every other
 //! instruction gives the IEEE result, so both versions compute bitwise the same values (tested
-//! by rendering with and without it; see `RADIANT_NO_AVX2` below).
+//! by rendering both integrators with and without it, `tests/cli.rs`; see `RADIANT_NO_AVX2`
+//! below).
 //!
 //! `RADIANT_NO_AVX2=1` in the environment forces the baseline version (read once): for
 //! comparing the two, and as a way out should a CPU misreport its features.

@@ -1,6 +1,6 @@
 //! The `radiant` command as a user runs it.
 
-use crate::util::{oiiotool, radiant, scratch, text};
+use crate::util::{assert_bitwise_equal, oiiotool, radiant, scratch, text};
 
 #[test]
 fn render_writes_exr_and_png_and_a_summary() {
@@ -141,6 +141,45 @@ fn renders_are_bitwise_identical_for_any_thread_count() {
         "another seed should differ: {}",
         text(&d)
     );
+}
+
+/// The AVX2 code (the integrators' trampolines, the gather's and the Sobol' intrinsics) and the
+/// baseline x86-64 code it replaces render bitwise the same images, both integrators, on a
+/// diffuse scene and on one with a mirror and glass (`src/simd.rs`). On a CPU without AVX2 both
+/// renders take the baseline path, and the test says so.
+#[test]
+fn avx2_and_baseline_code_render_bitwise_the_same() {
+    let dir = scratch("cli-avx2");
+    let avx2 =
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
+    if !avx2 {
+        eprintln!("this CPU has no AVX2: both renders run the baseline code");
+    }
+    for scene in ["cornell-box", "scenes/cornell-specular/scene.toml"] {
+        for integrator in ["ir", "path"] {
+            let render = |name: &str, baseline: bool| {
+                let label = scene.replace('/', "-");
+                let out = dir.join(format!("{label}-{integrator}-{name}.exr"));
+                let mut command = radiant();
+                if baseline {
+                    command.env("RADIANT_NO_AVX2", "1");
+                } else {
+                    command.env_remove("RADIANT_NO_AVX2");
+                }
+                let o = command
+                    .args(["render", scene, "--integrator", integrator])
+                    .args(["--resolution", "40x40", "--spp", "4", "--threads", "2"])
+                    .args(["--progress", "none", "-o"])
+                    .arg(&out)
+                    .output()
+                    .unwrap();
+                assert!(o.status.success(), "{scene} {integrator}: {}", text(&o));
+                out
+            };
+            let (a, b) = (render("avx2", false), render("baseline", true));
+            assert_bitwise_equal(&a, &b);
+        }
+    }
 }
 
 /// Every bad command line gets one clear message on stderr, a non-zero exit, and no panic.
