@@ -1011,6 +1011,8 @@ impl InstantRadiosity {
                     every
                 }
             };
+            // Nothing computed one at a time: `uniform_row` wrote the row's luminance. (A VPL
+            // without a uniform view never stops here: `every` has a bit, `any` above.)
             if one_by_one == 0 {
                 continue;
             }
