@@ -71,8 +71,8 @@ impl AreaLight {
         pdf.is_finite().then_some((pdf, wi, dist))
     }
 
-    /// See [`super::Light::sample_li`].
-    #[inline]
+    /// See [`super::Light::sample_li`] (inlined into it, as it is into the integrators).
+    #[inline(always)]
     pub fn sample_li(&self, reference: Vec3, u: Vec2) -> Option<LightSample> {
         let p = self.point(u);
         let (pdf, wi, dist) = self.solid_angle_density(reference, p)?;

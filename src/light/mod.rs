@@ -107,8 +107,11 @@ pub enum Light {
 
 impl Light {
     /// A point on the light as seen from `reference`; `None` when it contributes nothing there
-    /// (the reference lies behind a one-sided emitter, or on the light itself).
-    #[inline]
+    /// (the reference lies behind a one-sided emitter, or on the light itself). Always inlined:
+    /// out of line, the path tracer called its baseline x86-64 build from the AVX2 code (7 % of
+    /// `path`'s samples ran there; inlined, 0.9 % fewer instructions: docs/performance.md,
+    /// "Fifteenth round").
+    #[inline(always)]
     pub fn sample_li(&self, reference: Vec3, u: Vec2) -> Option<LightSample> {
         match self {
             Light::Area(l) => l.sample_li(reference, u),
