@@ -130,7 +130,7 @@ impl TextureMap {
 }
 
 fn luminance(c: Vec4) -> f32 {
-    c.truncate().dot(Vec3::new(0.2126, 0.7152, 0.0722))
+    crate::material::luminance(c.truncate())
 }
 
 /// sRGB transfer function, decoded: the IEC 61966-2-1 piecewise curve.

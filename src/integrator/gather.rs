@@ -11,7 +11,8 @@
 //! [`uniform_contribution`], the same function the scalar
 //! `InstantRadiosity::unoccluded_contribution` calls, so a lane's value is bitwise the scalar
 //! one; the loops are plain enough for the compiler to vectorise in the AVX2 build
-//! ([`crate::simd`]).
+//! ([`crate::simd`]). The two hottest, a uniform VPL's row and culling's decisions, also have
+//! forms in AVX2 intrinsics (`avx2`), bitwise these, used where the CPU has AVX2.
 
 use crate::material::luminance;
 #[cfg(target_arch = "x86_64")]
@@ -160,10 +161,25 @@ pub(super) fn uniform_contributions(
     }
 }
 
+/// That the CPU runs AVX2 ([`crate::simd::avx2_fma`]): asked once per gather, not once per
+/// row, and only constructed by [`Avx2::detect`], so holding one is the proof the AVX2 forms
+/// need.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Avx2(());
+
+impl Avx2 {
+    /// `Some` where the CPU has AVX2 (and `RADIANT_NO_AVX2` does not forbid it).
+    #[inline(always)]
+    pub fn detect() -> Option<Avx2> {
+        (cfg!(target_arch = "x86_64") && crate::simd::avx2_fma()).then_some(Avx2(()))
+    }
+}
+
 /// [`uniform_contributions`] and then the row's [`row_luminance`] into `y`: in AVX2 where the
 /// CPU has it ([`avx2::uniform_row`], bitwise the same).
 #[inline(always)]
 pub(super) fn uniform_row(
+    #[cfg_attr(not(target_arch = "x86_64"), allow(unused_variables))] cpu: Option<Avx2>,
     vpl: &UniformVpl,
     r: &ReceiverLanes,
     b: f32,
@@ -172,8 +188,8 @@ pub(super) fn uniform_row(
     y: &mut [f32; 8],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if crate::simd::avx2_fma() {
-        // SAFETY: `avx2_fma` has checked that the CPU has AVX2.
+    if cpu.is_some() {
+        // SAFETY: an `Avx2` exists only where `avx2_fma` found AVX2.
         #[allow(unsafe_code)]
         unsafe {
             avx2::uniform_row(vpl, r, b, live, value, y)
@@ -461,8 +477,8 @@ impl ContributionTable {
         };
         let roulette = Roulette::new(&mut self.traced, u);
         #[cfg(target_arch = "x86_64")]
-        let decided = if crate::simd::avx2_fma() {
-            // SAFETY: `avx2_fma` has checked that the CPU has AVX2.
+        let decided = if Avx2::detect().is_some() {
+            // SAFETY: `Avx2::detect` has checked that the CPU has AVX2.
             #[allow(unsafe_code)]
             unsafe {
                 avx2::decide(rows, roulette, &inverse)

@@ -76,8 +76,8 @@
 //! A render bounded by time alone takes passes of S = 1, N = 24 (`crate::render::ir_settings`).
 
 use super::gather::{
-    row_luminance, set_bits, uniform_contribution, uniform_row, ContributionTable, ReceiverLanes,
-    LIVE,
+    row_luminance, set_bits, uniform_contribution, uniform_row, Avx2, ContributionTable,
+    ReceiverLanes, LIVE,
 };
 use super::residual_reach::ResidualReach;
 use super::{contributes, IrSettings, RayCounts};
@@ -999,11 +999,12 @@ impl InstantRadiosity {
         // A VPL without a uniform view (one that radiates nothing worth a ray, or any VPL of a
         // pass built without views) takes the general path.
         let uniform = pass.subset_uniform(subset);
+        let cpu = Avx2::detect();
         for (j, (vpl, (live, value, y))) in vpls.iter().zip(table.rows(vpls.len())).enumerate() {
             let uniform = uniform.get(j).and_then(Option::as_ref);
             let one_by_one = match uniform {
                 Some(u) => {
-                    uniform_row(u, &lanes, self.bound, live, value, y);
+                    uniform_row(cpu, u, &lanes, self.bound, live, value, y);
                     scalar
                 }
                 None => {

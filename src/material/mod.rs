@@ -479,8 +479,13 @@ fn reflect_local(wo: Vec3) -> Vec3 {
     Vec3::new(-wo.x, -wo.y, wo.z)
 }
 
-/// Rec. 709 luminance, used to split sampling effort between lobes.
+/// Rec. 709 luminance weights: Y = 0.2126 r + 0.7152 g + 0.0722 b.
+pub(crate) const LUMINANCE_WEIGHTS: Vec3 = Vec3::new(0.2126, 0.7152, 0.0722);
+
+/// Rec. 709 luminance, (w_r r + w_g g) + w_b b in that order (the gather's AVX2 row,
+/// `integrator::gather::avx2`, sums in the same order); used to split sampling effort between
+/// lobes, and by culling and the firefly statistics.
 #[inline]
 pub(crate) fn luminance(c: Vec3) -> f32 {
-    c.dot(Vec3::new(0.2126, 0.7152, 0.0722))
+    c.dot(LUMINANCE_WEIGHTS)
 }

@@ -36,10 +36,10 @@ const OFFSET: i32 = 150 * BINS_PER_STOP;
 /// Bins in a histogram.
 const BINS: usize = (OFFSET + 130 * BINS_PER_STOP) as usize;
 
-/// Rec. 709 luminance Y = 0.2126 r + 0.7152 g + 0.0722 b.
+/// Rec. 709 luminance Y = 0.2126 r + 0.7152 g + 0.0722 b ([`crate::material::luminance`]).
 #[inline]
 pub fn luminance(v: Vec3) -> f32 {
-    0.2126 * v.x + 0.7152 * v.y + 0.0722 * v.z
+    crate::material::luminance(v)
 }
 
 /// Smallest 23-bit mantissa fraction t with 1 + t/2²³ ≥ 2^(j/4), for j = 1, 2, 3: the quarter-stop

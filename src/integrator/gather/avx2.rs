@@ -18,6 +18,7 @@
 #![allow(unsafe_code)]
 
 use super::{Decided, LaneMask, ReceiverLanes, Roulette, Rows};
+use crate::material::LUMINANCE_WEIGHTS;
 use crate::vpl::UniformVpl;
 use std::arch::x86_64::*;
 
@@ -148,11 +149,12 @@ pub(super) fn uniform_row(
     for (v, c) in value.iter_mut().zip(c) {
         store(v, c);
     }
-    // luminance(c) = (0.2126 r + 0.7152 g) + 0.0722 b, 0 where not live.
+    // luminance(c) = (w_r r + w_g g) + w_b b, 0 where not live.
+    let w = LUMINANCE_WEIGHTS;
     let weigh = |c: __m256, w: f32| _mm256_mul_ps(c, _mm256_set1_ps(w));
     let lum = _mm256_add_ps(
-        _mm256_add_ps(weigh(c[0], 0.2126), weigh(c[1], 0.7152)),
-        weigh(c[2], 0.0722),
+        _mm256_add_ps(weigh(c[0], w.x), weigh(c[1], w.y)),
+        weigh(c[2], w.z),
     );
     store(y, _mm256_and_ps(lum, mask));
 }
