@@ -102,6 +102,38 @@ def machine() -> dict:
     }
 
 
+def llvm_target(target: str) -> str:
+    """Sets Dr.Jit's LLVM target for the kernels compiled from here on and describes it.
+
+    `host` leaves Dr.Jit's own choice: the CPU's features and widest vectors (16 lanes with
+    AVX-512). `avx2` compiles for x86-64-v3 (AVX2, FMA, BMI2: the level of radiant's SIMD code)
+    with the host's AVX-512 features turned off, 8 lanes, which is how Mitsuba runs on a CPU
+    without AVX-512 (docs/performance.md, "Sixteenth round"). Dr.Jit 1.5 has no Python binding
+    for its target, so the C++ entry points of libdrjit-core are called through ctypes; a
+    Dr.Jit without them is refused rather than silently left at the host's target.
+    """
+    import ctypes
+    import drjit as dr
+    try:
+        lib = ctypes.CDLL(str(Path(dr.__file__).parent / "libdrjit-core.so"))
+        cpu = lib._Z19jit_llvm_target_cpuv
+        features = lib._Z24jit_llvm_target_featuresv
+        width = lib._Z21jit_llvm_vector_widthv
+        set_target = lib._Z19jit_llvm_set_targetPKcS0_j
+    except (OSError, AttributeError) as e:
+        raise SystemExit(f"peer-mitsuba: --mitsuba-target {target}: Dr.Jit {dr.__version__} "
+                         f"does not export its LLVM target functions ({e})") from None
+    cpu.restype = features.restype = ctypes.c_char_p
+    width.restype = ctypes.c_uint32
+    if target == "avx2":
+        host = (features() or b"").decode()
+        wide = [f for f in host.split(",") if f.startswith("+avx512") or f == "+evex512"]
+        narrowed = ",".join(("-" + f[1:]) if f in wide else f for f in host.split(",") if f)
+        set_target.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_uint32]
+        set_target(b"x86-64-v3", narrowed.encode(), 8)
+    return f"LLVM target `{cpu().decode()}`, {width()} lanes"
+
+
 def uptime() -> str:
     try:
         return subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
@@ -516,6 +548,9 @@ def main(argv=None):
                    choices=["independent", "stratified", "multijitter", "orthogonal", "ldsampler"],
                    help="Mitsuba's sampler in the timed renders (the reference is always "
                         "independent) [default: independent, Mitsuba's default]")
+    p.add_argument("--mitsuba-target", default="host", choices=["host", "avx2"],
+                   help="Dr.Jit's LLVM target: host (its own choice, 16 lanes with AVX-512) or "
+                        "avx2 (x86-64-v3, 8 lanes: radiant's SIMD level) [default: host]")
     p.add_argument("--check-only", action="store_true",
                    help="the reference and the mean check only, no timed renders")
     p.add_argument("--controls", action="store_true",
@@ -544,10 +579,12 @@ def main(argv=None):
 
     import mitsuba as mi
     mi.set_variant("llvm_ad_rgb")
+    host_target = llvm_target(args.mitsuba_target)
 
     started = datetime.datetime.now(datetime.timezone.utc)
     load_before = uptime()
     host = machine()
+    host["target"] = host_target
     try:
         commit = subprocess.run(["git", "-C", str(ROOT), "describe", "--always", "--dirty"],
                                 capture_output=True, text=True).stdout.strip() or "unknown"
@@ -668,7 +705,7 @@ def write_report(args, started, commit, host, load_before, sections, final):
         f" (radiant {commit}, Mitsuba {mi.__version__} `{mi.variant()}`, Dr.Jit "
         f"{dr.__version__}).", "",
         f"Machine: {host['model']}, {host['cpus']} CPUs ({host['threads_per_core']} threads per "
-        f"core); {args.threads} threads for both renderers.", "",
+        f"core); {args.threads} threads for both renderers. Mitsuba's kernels: {host['target']}.", "",
         f"Load before: `{load_before}`; after: `{load_after}`.", "",
         "Seconds: the timed render (Mitsuba: one `mi.render` call, JIT compile excluded; radiant: "
         "its render loop, `--time`); setup: what is not counted (scene load, BVH, compile, "
