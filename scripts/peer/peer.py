@@ -109,8 +109,8 @@ def llvm_target(target: str) -> str:
     AVX-512). `avx2` compiles for x86-64-v3 (AVX2, FMA, BMI2: the level of radiant's SIMD code)
     with the host's AVX-512 features turned off, 8 lanes, which is how Mitsuba runs on a CPU
     without AVX-512 (docs/performance.md, "Sixteenth round"). Dr.Jit 1.5 has no Python binding
-    for its target, so the C++ entry points of libdrjit-core are called through ctypes; a
-    Dr.Jit without them is refused rather than silently left at the host's target.
+    for its target, so the C++ entry points of libdrjit-core are called through ctypes; for
+    `avx2`, a Dr.Jit without them is refused rather than silently left at the host's target.
     """
     import ctypes
     import drjit as dr
@@ -121,6 +121,8 @@ def llvm_target(target: str) -> str:
         width = lib._Z21jit_llvm_vector_widthv
         set_target = lib._Z19jit_llvm_set_targetPKcS0_j
     except (OSError, AttributeError) as e:
+        if target == "host":
+            return f"Dr.Jit's own LLVM target (Dr.Jit {dr.__version__} does not report it)"
         raise SystemExit(f"peer-mitsuba: --mitsuba-target {target}: Dr.Jit {dr.__version__} "
                          f"does not export its LLVM target functions ({e})") from None
     cpu.restype = features.restype = ctypes.c_char_p
