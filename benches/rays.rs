@@ -28,8 +28,10 @@
 //! inside C; both must count the same hits. Wrapper and C runs alternate (ABBA); the table shows
 //! medians and the median of the per-pair ratios, by wall time and by CPU time (the machine is
 //! shared: CPU time counts only the time our threads ran). Then robust mode and build quality
-//! are compared.
-//! Arguments (after `--`) pick sections: `cornell`, `big`, `robust`, `build` (default: all).
+//! are compared, and Embree's packet widths in raw C (1, 8 and 16 rays; the renderer traces 1 and
+//! 8).
+//! Arguments (after `--`) pick sections: `cornell`, `big`, `robust`, `width`, `build` (default:
+//! all).
 
 use std::cell::RefCell;
 use std::time::Instant;
@@ -593,6 +595,19 @@ fn table(
     }
 }
 
+/// The renderer's build of `mesh`: robust, quality high ([`BuildOptions::default`]'s choice).
+fn robust_build(device: &Device, mesh: &Mesh) -> Accel {
+    build(
+        device,
+        mesh,
+        BuildOptions {
+            robust: true,
+            quality: BuildQuality::High,
+        },
+    )
+    .0
+}
+
 fn robust_cost(scene: &str, device: &Device, mesh: &Mesh, sets: &RaySets, runs: usize) {
     let p = pool(1);
     println!(
@@ -610,14 +625,7 @@ fn robust_cost(scene: &str, device: &Device, mesh: &Mesh, sets: &RaySets, runs: 
             quality: BuildQuality::High,
         },
     );
-    let (robust, _) = build(
-        device,
-        mesh,
-        BuildOptions {
-            robust: true,
-            quality: BuildQuality::High,
-        },
-    );
+    let robust = robust_build(device, mesh);
     for (name, rays, q) in [
         ("camera", &sets.camera, Query::Intersect),
         ("diffuse bounce", &sets.diffuse, Query::Intersect),
@@ -640,6 +648,85 @@ fn robust_cost(scene: &str, device: &Device, mesh: &Mesh, sets: &RaySets, runs: 
                 100.0 * (1.0 - b / a)
             );
         }
+    }
+}
+
+/// Embree's packet widths against each other in raw C, robust build (the renderer's), 1 thread:
+/// Mrays per CPU-second, fastest of `runs`, for single rays and packets of 8 and 16 consecutive
+/// rays of each set. radiant has no 16-wide query; this is what Embree's widest packets give a
+/// 16-lane wavefront on an AVX-512 CPU, as Mitsuba's kernels trace there (docs/performance.md,
+/// "Sixteenth round"). Consecutive rays of the camera and diffuse sets are neighbouring pixels
+/// of a row, of the gather set neighbouring receivers to one VPL; random pairs are incoherent.
+fn packet_widths(scene: &str, device: &Device, mesh: &Mesh, sets: &RaySets, runs: usize) {
+    println!("\n{scene}: packet width in raw C, robust build, 1 thread, Mrays per CPU-second (fastest of {runs})");
+    println!(
+        "{:<24} {:>8} {:>8} {:>8} {:>7} {:>7}",
+        "rays", "single", "8", "16", "8/1", "16/1"
+    );
+    let robust = robust_build(device, mesh);
+    for (name, rays, queries) in [
+        (
+            "camera",
+            &sets.camera,
+            [
+                RawQuery::Intersect1,
+                RawQuery::Intersect8,
+                RawQuery::Intersect16,
+            ],
+        ),
+        (
+            "diffuse bounce",
+            &sets.diffuse,
+            [
+                RawQuery::Intersect1,
+                RawQuery::Intersect8,
+                RawQuery::Intersect16,
+            ],
+        ),
+        (
+            "shadow, random pairs",
+            &sets.shadow_pairs,
+            [
+                RawQuery::Occluded1,
+                RawQuery::Occluded8,
+                RawQuery::Occluded16,
+            ],
+        ),
+        (
+            "shadow, VPL gather",
+            &sets.gather,
+            [
+                RawQuery::Occluded1,
+                RawQuery::Occluded8,
+                RawQuery::Occluded16,
+            ],
+        ),
+    ] {
+        let raw = RawRays::new(&rays.rays).expect("bench rays are traceable");
+        let mut hits = None;
+        let rates = queries.map(|q| {
+            let best = (0..runs)
+                .map(|_| {
+                    let run = robust
+                        .trace_raw_c(&raw, rays.repeat, TASK_RAYS, q, 1)
+                        .expect("raw-C baseline");
+                    // Every width traces the same rays: the same hits.
+                    assert!(hits.is_none_or(|h| h == run.hits), "{name}: hits differ");
+                    hits = Some(run.hits);
+                    rays.len() as f64 / 1e6 / run.cpu_seconds
+                })
+                .fold(0.0f64, f64::max);
+            best
+        });
+        println!(
+            "{:<24} {:>8.2} {:>8.2} {:>8.2} {:>6.2}x {:>6.2}x",
+            name,
+            rates[0],
+            rates[1],
+            rates[2],
+            rates[1] / rates[0],
+            rates[2] / rates[0]
+        );
     }
 }
 
@@ -767,6 +854,10 @@ fn main() {
     if wants("robust") {
         robust_cost("Cornell box", &device, &cornell, &cornell_sets, 5);
         robust_cost("Spheres in a box", &device, &big, &big_sets, 3);
+    }
+    if wants("width") {
+        packet_widths("Cornell box", &device, &cornell, &cornell_sets, 5);
+        packet_widths("Spheres in a box", &device, &big, &big_sets, 3);
     }
     if wants("build") {
         build_times("Spheres in a box", &device, &big);

@@ -67,25 +67,57 @@ static inline void rd_bench_ray(struct RTCRay *r, const float *f) {
     r->flags = 0;
 }
 
-/* Lanes [0, n) of a packet from n consecutive rays; lanes [n, 8) inactive. */
-static inline void rd_bench_ray8(struct RTCRay8 *r, int valid[8], const float *f, size_t n) {
-    for (size_t i = 0; i < 8; i++) {
-        const float *g = f + RD_BENCH_STRIDE * (i < n ? i : 0);
-        r->org_x[i] = g[0];
-        r->org_y[i] = g[1];
-        r->org_z[i] = g[2];
-        r->tnear[i] = g[3];
-        r->dir_x[i] = g[4];
-        r->dir_y[i] = g[5];
-        r->dir_z[i] = g[6];
-        r->time[i] = 0.0f;
-        r->tfar[i] = g[7];
-        r->mask[i] = 0xFFFFFFFFu;
-        r->id[i] = 0;
-        r->flags[i] = 0;
-        valid[i] = i < n ? -1 : 0;
+/* Lanes [0, count) of a packet of W lanes (an RTCRay8 or RTCRay16) from `count` consecutive rays
+ * at `first`; lanes [count, W) inactive. A macro, so that both widths fill their struct the same
+ * way; its arguments are read once, into locals whose names no caller uses. */
+#define RD_BENCH_PACKET(W, r, valid, first, count)                           \
+    do {                                                                     \
+        const float *rd_first_ = (first);                                    \
+        const size_t rd_count_ = (count);                                    \
+        for (size_t rd_lane_ = 0; rd_lane_ < (W); rd_lane_++) {              \
+            const float *g = rd_first_ +                                     \
+                RD_BENCH_STRIDE * (rd_lane_ < rd_count_ ? rd_lane_ : 0);     \
+            (r)->org_x[rd_lane_] = g[0];                                     \
+            (r)->org_y[rd_lane_] = g[1];                                     \
+            (r)->org_z[rd_lane_] = g[2];                                     \
+            (r)->tnear[rd_lane_] = g[3];                                     \
+            (r)->dir_x[rd_lane_] = g[4];                                     \
+            (r)->dir_y[rd_lane_] = g[5];                                     \
+            (r)->dir_z[rd_lane_] = g[6];                                     \
+            (r)->time[rd_lane_] = 0.0f;                                      \
+            (r)->tfar[rd_lane_] = g[7];                                      \
+            (r)->mask[rd_lane_] = 0xFFFFFFFFu;                               \
+            (r)->id[rd_lane_] = 0;                                           \
+            (r)->flags[rd_lane_] = 0;                                        \
+            (valid)[rd_lane_] = rd_lane_ < rd_count_ ? -1 : 0;               \
+        }                                                                    \
+    } while (0)
+
+/* Closest hits of rays [0, n) of `f` in packets of W lanes (rtcIntersect8/16 as `intersect`). */
+#define RD_BENCH_INTERSECT_PACKETS(W, RayHit, intersect)                     \
+    for (size_t i = 0; i < n; i += (W)) {                                    \
+        struct RayHit rh;                                                    \
+        _Alignas(64) int valid[W];                                           \
+        RD_BENCH_PACKET(W, &rh.ray, valid, f + RD_BENCH_STRIDE * i,          \
+                        n - i < (W) ? n - i : (W));                          \
+        for (int l = 0; l < (W); l++) {                                      \
+            rh.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;                      \
+            rh.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;                   \
+        }                                                                    \
+        intersect(valid, &rh);                                               \
+        for (int l = 0; l < (W); l++) hits += rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID; \
     }
-}
+
+/* Occlusion of rays [0, n) of `f` in packets of W lanes (rtcOccluded8/16 as `occluded`). */
+#define RD_BENCH_OCCLUDED_PACKETS(W, Ray, occluded)                          \
+    for (size_t i = 0; i < n; i += (W)) {                                    \
+        struct Ray r;                                                        \
+        _Alignas(64) int valid[W];                                           \
+        RD_BENCH_PACKET(W, &r, valid, f + RD_BENCH_STRIDE * i,               \
+                        n - i < (W) ? n - i : (W));                          \
+        occluded(valid, &r);                                                 \
+        for (int l = 0; l < (W); l++) hits += valid[l] != 0 && r.tfar[l] < 0.0f; \
+    }
 
 /* Traces rays [0, n) of `f` with the job's query; returns hits / occluded rays. */
 static uint64_t rd_bench_task(RTCScene scene, int query, const float *f, size_t n) {
@@ -99,6 +131,8 @@ static uint64_t rd_bench_task(RTCScene scene, int query, const float *f, size_t 
 #define RD_O1(r) rtcOccluded1(scene, (r), &oargs)
 #define RD_I8(v, rh) rtcIntersect8((v), scene, (rh), &iargs)
 #define RD_O8(v, r) rtcOccluded8((v), scene, (r), &oargs)
+#define RD_I16(v, rh) rtcIntersect16((v), scene, (rh), &iargs)
+#define RD_O16(v, r) rtcOccluded16((v), scene, (r), &oargs)
 #else
     struct RTCIntersectContext context;
     rtcInitIntersectContext(&context);
@@ -106,6 +140,8 @@ static uint64_t rd_bench_task(RTCScene scene, int query, const float *f, size_t 
 #define RD_O1(r) rtcOccluded1(scene, &context, (r))
 #define RD_I8(v, rh) rtcIntersect8((v), scene, &context, (rh))
 #define RD_O8(v, r) rtcOccluded8((v), scene, &context, (r))
+#define RD_I16(v, rh) rtcIntersect16((v), scene, &context, (rh))
+#define RD_O16(v, r) rtcOccluded16((v), scene, &context, (r))
 #endif
     switch (query) {
     case RD_BENCH_INTERSECT1:
@@ -127,32 +163,24 @@ static uint64_t rd_bench_task(RTCScene scene, int query, const float *f, size_t 
         }
         break;
     case RD_BENCH_INTERSECT8:
-        for (size_t i = 0; i < n; i += 8) {
-            struct RTCRayHit8 rh;
-            _Alignas(32) int valid[8];
-            rd_bench_ray8(&rh.ray, valid, f + RD_BENCH_STRIDE * i, n - i < 8 ? n - i : 8);
-            for (int l = 0; l < 8; l++) {
-                rh.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
-                rh.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;
-            }
-            RD_I8(valid, &rh);
-            for (int l = 0; l < 8; l++) hits += rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID;
-        }
+        RD_BENCH_INTERSECT_PACKETS(8, RTCRayHit8, RD_I8)
         break;
     case RD_BENCH_OCCLUDED8:
-        for (size_t i = 0; i < n; i += 8) {
-            struct RTCRay8 r;
-            _Alignas(32) int valid[8];
-            rd_bench_ray8(&r, valid, f + RD_BENCH_STRIDE * i, n - i < 8 ? n - i : 8);
-            RD_O8(valid, &r);
-            for (int l = 0; l < 8; l++) hits += valid[l] != 0 && r.tfar[l] < 0.0f;
-        }
+        RD_BENCH_OCCLUDED_PACKETS(8, RTCRay8, RD_O8)
+        break;
+    case RD_BENCH_INTERSECT16:
+        RD_BENCH_INTERSECT_PACKETS(16, RTCRayHit16, RD_I16)
+        break;
+    case RD_BENCH_OCCLUDED16:
+        RD_BENCH_OCCLUDED_PACKETS(16, RTCRay16, RD_O16)
         break;
     }
 #undef RD_I1
 #undef RD_O1
 #undef RD_I8
 #undef RD_O8
+#undef RD_I16
+#undef RD_O16
     return hits;
 }
 
@@ -180,7 +208,7 @@ static void *rd_bench_work(void *arg) {
 int rd_bench_trace(rd_scene *scene, const float *rays, size_t ray_count, size_t repeat,
                    size_t chunk, int query, int threads, rd_bench_result *out) {
     if (!scene || !rays || !out || ray_count == 0 || chunk == 0 || threads < 1 || threads > 256 ||
-        query < RD_BENCH_INTERSECT1 || query > RD_BENCH_OCCLUDED8)
+        query < RD_BENCH_INTERSECT1 || query > RD_BENCH_OCCLUDED16)
         return EINVAL;
     rd_bench_job job;
     job.scene = (RTCScene)scene;

@@ -22,6 +22,8 @@ extern "C" {
 #define RD_BENCH_OCCLUDED1 1
 #define RD_BENCH_INTERSECT8 2
 #define RD_BENCH_OCCLUDED8 3
+#define RD_BENCH_INTERSECT16 4
+#define RD_BENCH_OCCLUDED16 5
 
 /* Measured by rd_bench_trace. */
 typedef struct rd_bench_result {
@@ -33,8 +35,8 @@ typedef struct rd_bench_result {
 /* Traces `rays` (ray_count rays of 8 floats each: org xyz, tnear, dir xyz, tfar) `repeat` times
  * on `threads` fresh threads. The work is split into tasks of `chunk` consecutive rays (the last
  * task of a pass may be shorter), handed out through an atomic counter, like a work-stealing
- * pool's chunks. Packet queries fill RTCRayHit8/RTCRay8 from the floats of 8 consecutive rays
- * (the tail of a task as inactive lanes). Every ray must be valid for Embree (the caller's
+ * pool's chunks. Packet queries fill RTCRayHit8/RTCRay8 (RTCRayHit16/RTCRay16) from the floats of
+ * 8 (16) consecutive rays (the tail of a task as inactive lanes). Every ray must be valid for Embree (the caller's
  * job). The calling thread's float environment is untouched. Returns 0, or an errno value if a
  * thread could not be started, or EINVAL for bad arguments. */
 int rd_bench_trace(rd_scene *scene, const float *rays, size_t ray_count, size_t repeat,

@@ -64,6 +64,11 @@ pub enum RawQuery {
     Intersect8,
     /// `rtcOccluded8` per 8 consecutive rays (compare with [`Accel::occluded_batch`]).
     Occluded8,
+    /// `rtcIntersect16` per 16 consecutive rays (the renderer has no 16-wide query: what
+    /// Embree's widest packets give on an AVX-512 CPU, `benches/rays.rs`).
+    Intersect16,
+    /// `rtcOccluded16` per 16 consecutive rays.
+    Occluded16,
 }
 
 /// One timed baseline run.
@@ -97,6 +102,8 @@ impl Accel {
             RawQuery::Occluded1 => sys::RD_BENCH_OCCLUDED1,
             RawQuery::Intersect8 => sys::RD_BENCH_INTERSECT8,
             RawQuery::Occluded8 => sys::RD_BENCH_OCCLUDED8,
+            RawQuery::Intersect16 => sys::RD_BENCH_INTERSECT16,
+            RawQuery::Occluded16 => sys::RD_BENCH_OCCLUDED16,
         };
         let mut out = sys::rd_bench_result {
             wall_seconds: 0.0,
