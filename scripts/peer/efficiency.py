@@ -16,7 +16,11 @@ share of the non-emitter squared error (seed 1, per pixel, summed over the chann
 1 % and the 5 % of those pixels with the largest error. Spread noise does not give 1 % and 5 %
 (pixels differ in brightness): compare with the path tracer on the same scene (Cornell box 256²,
 64 spp: 0.14 / 0.38, docs/performance.md "Fourth round"); far above that, the error is rare large
-values (residual rays' hits, in instant radiosity).
+values (residual rays' hits, in instant radiosity). And at what scale: the share of the MSE
+(seed 1, reference variance subtracted) that survives averaging the error over 8 × 8 and over
+32 × 32 pixel blocks (blocks wholly of non-emitter pixels). Noise independent from pixel to
+pixel leaves 1/64 and 1/1024 of it; what is left is smooth error, in instant radiosity the VPL
+sets' (docs/performance.md, "Sixteenth round").
 `--error-maps DIR` shows where: DIR/NAME.png per setting, the error of its seed-1 image (the
 root of the squared error summed over the channels; white at the 99.5th percentile of all the
 settings' non-emitter pixels, so the maps compare; emitter pixels black), and
@@ -89,6 +93,7 @@ def main(argv=None):
     mse = {}
     variance = {}
     concentration = {}
+    scales = {}
     errors = {}
     for r in range(args.rounds):
         for name, binary, words in settings:
@@ -109,10 +114,11 @@ def main(argv=None):
                 mse[name] = float(np.mean([peer.rmse(i, ref, keep)[0] ** 2 for i in images]))
                 variance[name] = float(((images[0] - images[1]) ** 2 / 2)[keep].sum())
                 concentration[name] = top_shares(images[0], ref, keep, (0.01, 0.05))
+                scales[name] = smooth_shares(images[0], ref, keep, (8, 32))
                 errors[name] = np.sqrt(((images[0] - ref.mean()) ** 2).sum(axis=-1))
     print("| setting | flags | seconds, median (range) | non-emitter RMSE | MSE × s | relative "
-          "| seed variance | top 1 % / 5 % of the error |")
-    print("|---|---|---|---|---|---|---|---|")
+          "| seed variance | top 1 % / 5 % of the error | MSE left over 8² / 32² blocks |")
+    print("|---|---|---|---|---|---|---|---|---|")
     first = None
     for name, binary, words in settings:
         t = statistics.median(times[name])
@@ -122,7 +128,8 @@ def main(argv=None):
         print(f"| {name} | `{flags}` | {t:.2f} ({min(times[name]):.2f}–{max(times[name]):.2f}) "
               f"| {np.sqrt(mse[name]):.5f} | {product:.3e} | {product / first:.2f} "
               f"| {variance[name]:.3f} "
-              f"| {concentration[name][0]:.2f} / {concentration[name][1]:.2f} |")
+              f"| {concentration[name][0]:.2f} / {concentration[name][1]:.2f} "
+              f"| {scales[name][0]:.2f} / {scales[name][1]:.2f} |")
     print()
     print(f"load after: {peer.uptime()}")
     if args.error_maps:
@@ -136,6 +143,23 @@ def top_shares(image, ref, keep, fractions):
     total = e.sum()
     return tuple(float(e[:max(1, int(f * e.size))].sum() / total) if total > 0 else 0.0
                  for f in fractions)
+
+
+def smooth_shares(image, ref, keep, sizes):
+    """Per block size k: the MSE of the error averaged over k × k blocks (blocks of `keep`
+    pixels only, the image cut to whole blocks) over the MSE of the `keep` values, the
+    reference's own variance subtracted from the latter (its noise is independent per pixel and
+    leaves the block means almost untouched)."""
+    e = image - ref.mean()
+    pixel = peer.rmse(image, ref, keep)[0] ** 2
+    shares = []
+    for k in sizes:
+        h, w = (e.shape[0] // k) * k, (e.shape[1] // k) * k
+        blocks = e[:h, :w].reshape(h // k, k, w // k, k, -1).mean(axis=(1, 3))
+        whole = keep[:h, :w].reshape(h // k, k, w // k, k).all(axis=(1, 3))
+        shares.append(float((blocks[whole] ** 2).mean() / pixel) if pixel > 0 and whole.any()
+                      else 0.0)
+    return tuple(shares)
 
 
 def write_error_maps(mi, folder: Path, errors: dict, ref, keep):
