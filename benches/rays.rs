@@ -658,7 +658,10 @@ fn robust_cost(scene: &str, device: &Device, mesh: &Mesh, sets: &RaySets, runs: 
 /// "Sixteenth round"). Consecutive rays of the camera and diffuse sets are neighbouring pixels
 /// of a row, of the gather set neighbouring receivers to one VPL; random pairs are incoherent.
 fn packet_widths(scene: &str, device: &Device, mesh: &Mesh, sets: &RaySets, runs: usize) {
-    println!("\n{scene}: packet width in raw C, robust build, 1 thread, Mrays per CPU-second (fastest of {runs})");
+    println!(
+        "\n{scene}: packet width in raw C, robust build, 1 thread, \
+         Mrays per CPU-second (fastest of {runs})"
+    );
     println!(
         "{:<24} {:>8} {:>8} {:>8} {:>7} {:>7}",
         "rays", "single", "8", "16", "8/1", "16/1"

@@ -707,7 +707,8 @@ def write_report(args, started, commit, host, load_before, sections, final):
         f" (radiant {commit}, Mitsuba {mi.__version__} `{mi.variant()}`, Dr.Jit "
         f"{dr.__version__}).", "",
         f"Machine: {host['model']}, {host['cpus']} CPUs ({host['threads_per_core']} threads per "
-        f"core); {args.threads} threads for both renderers. Mitsuba's kernels: {host['target']}.", "",
+        f"core); {args.threads} threads for both renderers. Mitsuba's kernels: "
+        f"{host['target']}.", "",
         f"Load before: `{load_before}`; after: `{load_after}`.", "",
         "Seconds: the timed render (Mitsuba: one `mi.render` call, JIT compile excluded; radiant: "
         "its render loop, `--time`); setup: what is not counted (scene load, BVH, compile, "
