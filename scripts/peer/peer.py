@@ -129,6 +129,9 @@ def llvm_target(target: str) -> str:
     width.restype = ctypes.c_uint32
     if target == "avx2":
         host = (features() or b"").decode()
+        if "+avx2" not in host.split(","):
+            raise SystemExit("peer-mitsuba: --mitsuba-target avx2: this CPU has no AVX2 "
+                             f"(Dr.Jit's host features: {host or 'none reported'})")
         wide = [f for f in host.split(",") if f.startswith("+avx512") or f == "+evex512"]
         narrowed = ",".join(("-" + f[1:]) if f in wide else f for f in host.split(",") if f)
         set_target.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_uint32]
