@@ -132,8 +132,9 @@ def llvm_target(target: str) -> str:
         if "+avx2" not in host.split(","):
             raise SystemExit("peer-mitsuba: --mitsuba-target avx2: this CPU has no AVX2 "
                              f"(Dr.Jit's host features: {host or 'none reported'})")
-        wide = [f for f in host.split(",") if f.startswith("+avx512") or f == "+evex512"]
-        narrowed = ",".join(("-" + f[1:]) if f in wide else f for f in host.split(",") if f)
+        # The host's features with every AVX-512 one switched off.
+        wide = lambda f: f.startswith("+avx512") or f == "+evex512"
+        narrowed = ",".join("-" + f[1:] if wide(f) else f for f in host.split(",") if f)
         set_target.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_uint32]
         set_target(b"x86-64-v3", narrowed.encode(), 8)
     return f"LLVM target `{cpu().decode()}`, {width()} lanes"
