@@ -176,12 +176,13 @@ pub fn samples_per_pass(settings: &RenderSettings) -> u32 {
 }
 
 /// Camera samples per pixel and light paths of a pass in a render bounded by time alone.
-pub const TIME_LIMITED_PASS: (u32, u32) = (1, 24);
+pub const TIME_LIMITED_PASS: (u32, u32) = (1, 48);
 
 /// The instant-radiosity settings a render uses: `settings.ir`, except that a render bounded by
 /// time alone (no pass count, no pass range) whose pass size was left to the defaults takes
-/// passes an eighth the default size, [`TIME_LIMITED_PASS`]: the same 24 light paths per camera
-/// sample, so the same estimator per sample, in units small enough that a short budget is not
+/// passes an eighth the default size, [`TIME_LIMITED_PASS`]: the same 48 light paths (and, by
+/// default, 2 emitter VPLs) per camera sample, so the same estimator per sample, in units small
+/// enough that a short budget is not
 /// lost to a pass that does not fit. Measured (docs/performance.md): quarter-size passes (2
 /// samples of 48 paths) against the default ones at 1 s, Mitsuba 3 in the same run, with 4
 /// paths per sample then: the default passes fitted once, in 0.53 s, for a non-emitter RMSE of

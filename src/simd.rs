@@ -16,6 +16,8 @@
 //!
 //! `RADIANT_NO_AVX2=1` in the environment forces the baseline version (read once): for
 //! comparing the two, and as a way out should a CPU misreport its features.
+//! `RADIANT_NO_AVX512=1` keeps the AVX2 version but turns off the one AVX-512 form, the
+//! gather's pairs of rows ([`avx512`]), bitwise the same as the AVX2 rows.
 //!
 //! This module holds one of the crate's `unsafe` blocks outside [`crate::embree`]: the call
 //! into the trampoline, whose precondition (the CPU has the features) is checked right before
@@ -23,7 +25,8 @@
 //! the AVX2 form of a bounce block's Sobol' values (`sampling::sobol::avx2`, entered through
 //! [`crate::sampling::SampleStream::block8`] after the same check), and the gather's row and
 //! culling loops in AVX2 (`integrator::gather::avx2`, entered from `gather::uniform_row` and
-//! `ContributionTable::cull` after the same check).
+//! `ContributionTable::cull` after the same check), and its pairs of rows in AVX-512
+//! (`integrator::gather::avx512`, entered from `gather::uniform_row_pair` after [`avx512`]).
 #![allow(unsafe_code)]
 
 use std::sync::OnceLock;
@@ -35,6 +38,29 @@ pub fn avx2_fma() -> bool {
         let forced_off = std::env::var_os("RADIANT_NO_AVX2").is_some_and(|v| v != "0");
         !forced_off && detected()
     })
+}
+
+/// Whether the CPU also runs AVX-512F and DQ (the gather's 16-lane rows,
+/// `integrator::gather::avx512`), and neither `RADIANT_NO_AVX512` nor `RADIANT_NO_AVX2` forces
+/// a narrower version. The rest of the AVX2 code stays as it is: only functions built for
+/// AVX-512 use it.
+pub fn avx512() -> bool {
+    static AVAILABLE: OnceLock<bool> = OnceLock::new();
+    *AVAILABLE.get_or_init(|| {
+        let forced_off = std::env::var_os("RADIANT_NO_AVX512").is_some_and(|v| v != "0");
+        !forced_off && avx2_fma() && detected_avx512()
+    })
+}
+
+#[cfg(target_arch = "x86_64")]
+fn detected_avx512() -> bool {
+    std::arch::is_x86_feature_detected!("avx512f")
+        && std::arch::is_x86_feature_detected!("avx512dq")
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn detected_avx512() -> bool {
+    false
 }
 
 #[cfg(target_arch = "x86_64")]

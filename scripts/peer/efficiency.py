@@ -2,11 +2,11 @@
 
 For one scene and several settings ("NAME=FLAGS", FLAGS passed to `radiant render`; a first word
 "@BINARY" renders that setting with another radiant binary, e.g. an older commit's): each
-setting renders with seeds 1 and 2 (deterministic images), then with seed 1 again for
+setting renders with seeds 1 to SEEDS (default 2; deterministic images), then with seed 1 again for
 ROUNDS − 1 more rounds, the settings alternating within each round so that the machine's drift
 falls on all of them alike. Printed per setting: the median render seconds (from the EXR
 header, so loading and writing are not counted) with their range, the RMSE over the pixels that
-do not see an emitter against the cached Mitsuba reference of scripts/peer-mitsuba (seeds 1 and 2,
+do not see an emitter against the cached Mitsuba reference of scripts/peer-mitsuba (seeds 1 to SEEDS,
 the reference's own variance subtracted), and MSE × seconds, the inverse of the efficiency,
 relative to the first setting: below 1 is better at equal time; and the variance of one render
 from the two seeds, Σ (A − B)² / 2 over the values of the pixels that do not see an emitter,
@@ -53,11 +53,17 @@ def main(argv=None):
     p.add_argument("--scene", default="cornell-box@256x256", help="SCENE@WxH (default %(default)s)")
     p.add_argument("--reference-spp", type=int, default=16384)
     p.add_argument("--rounds", type=int, default=3)
+    p.add_argument("--seeds", type=int, default=2,
+                   help="seeds 1..SEEDS in the first round, for the MSE and its standard error "
+                        "(default %(default)s; the VPL sets' smooth error varies much from seed to "
+                        "seed, and 24 or more seeds pin a setting's MSE to a few per cent)")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--radiant", type=Path, default=peer.ROOT / "target" / "release" / "radiant")
     p.add_argument("--error-maps", type=Path, metavar="DIR",
                    help="write each setting's error map (and the reference) as PNGs into DIR")
     args = p.parse_args(argv)
+    if args.seeds < 2:
+        p.error("--seeds: at least 2 (the seed variance compares seeds 1 and 2)")
     settings = []
     for s in args.settings:
         name, eq, flags = s.partition("=")
@@ -91,13 +97,14 @@ def main(argv=None):
     print()
     times = {name: [] for name, _, _ in settings}
     mse = {}
+    mse_error = {}
     variance = {}
     concentration = {}
     scales = {}
     errors = {}
     for r in range(args.rounds):
         for name, binary, words in settings:
-            seeds = (1, 2) if r == 0 else (1,)
+            seeds = range(1, args.seeds + 1) if r == 0 else (1,)
             images = []
             for seed in seeds:
                 out = work / f"efficiency-{name}-{seed}.exr"
@@ -111,22 +118,31 @@ def main(argv=None):
                 times[name].append(float(meta["renderTimeSeconds"]))
                 images.append(image)
             if r == 0:
-                mse[name] = float(np.mean([peer.rmse(i, ref, keep)[0] ** 2 for i in images]))
+                per_seed = [peer.rmse(i, ref, keep)[0] ** 2 for i in images]
+                mse[name] = float(np.mean(per_seed))
+                mse_error[name] = float(np.std(per_seed, ddof=1) / np.sqrt(len(per_seed)))
                 variance[name] = float(((images[0] - images[1]) ** 2 / 2)[keep].sum())
                 concentration[name] = top_shares(images[0], ref, keep, (0.01, 0.05))
                 scales[name] = smooth_shares(images[0], ref, keep, (8, 32))
                 errors[name] = np.sqrt(((images[0] - ref.mean()) ** 2).sum(axis=-1))
-    print("| setting | flags | seconds, median (range) | non-emitter RMSE | MSE × s | relative "
+    print(f"MSE: the mean over seeds 1–{args.seeds}, ± its standard error. MSE × s with the "
+          "median seconds, and relative to the first setting with the median and with the "
+          "fastest seconds (a shared VM's noise only adds time).")
+    print()
+    print("| setting | flags | seconds, median (range) | non-emitter RMSE (MSE ± s.e.) | MSE × s "
+          "| relative: median s / fastest s "
           "| seed variance | top 1 % / 5 % of the error | MSE left over 8² / 32² blocks |")
     print("|---|---|---|---|---|---|---|---|---|")
     first = None
     for name, binary, words in settings:
         t = statistics.median(times[name])
         product = mse[name] * t
-        first = first or product
+        fastest = mse[name] * min(times[name])
+        first = first or (product, fastest)
         flags = shlex.join(words) + ("" if binary == args.radiant else f" ({binary})")
         print(f"| {name} | `{flags}` | {t:.2f} ({min(times[name]):.2f}–{max(times[name]):.2f}) "
-              f"| {np.sqrt(mse[name]):.5f} | {product:.3e} | {product / first:.2f} "
+              f"| {np.sqrt(mse[name]):.5f} (± {100 * mse_error[name] / mse[name]:.1f} %) "
+              f"| {product:.3e} | {product / first[0]:.2f} / {fastest / first[1]:.2f} "
               f"| {variance[name]:.3f} "
               f"| {concentration[name][0]:.2f} / {concentration[name][1]:.2f} "
               f"| {scales[name][0]:.2f} / {scales[name][1]:.2f} |")

@@ -59,14 +59,14 @@ pub struct RenderArgs {
     /// ("inf" for none) [default: (10 / bounding-box diagonal)²].
     #[arg(long, value_name = "B")]
     pub bound: Option<f32>,
-    /// Instant radiosity: light paths per pass [default: 192].
+    /// Instant radiosity: light paths per pass [default: 384].
     #[arg(long, value_name = "N")]
     pub vpl_paths: Option<u32>,
     /// Instant radiosity: camera samples per pixel per pass, each with its own interleaved VPL subset.
     #[arg(long, value_name = "S")]
     pub samples_per_pass: Option<u32>,
     /// Instant radiosity: emitter VPLs per pass (the direct light), from a sequence of their own
-    /// [default: one per camera sample of the pass].
+    /// [default: two per camera sample of the pass].
     #[arg(long, value_name = "N")]
     pub direct_vpls: Option<u32>,
     /// Instant radiosity: caustic light paths per pass, per pixel of the film [default: 1].

@@ -17,6 +17,8 @@
 use crate::material::luminance;
 #[cfg(target_arch = "x86_64")]
 mod avx2;
+#[cfg(target_arch = "x86_64")]
+mod avx512;
 use crate::vpl::UniformVpl;
 use glam::Vec3;
 
@@ -175,6 +177,48 @@ impl Avx2 {
     }
 }
 
+/// That the CPU runs AVX-512F and DQ ([`crate::simd::avx512`]), constructed only by
+/// [`Avx512::detect`], as [`Avx2`].
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Avx512(());
+
+impl Avx512 {
+    /// `Some` where the CPU has AVX-512F and DQ (and neither `RADIANT_NO_AVX512` nor
+    /// `RADIANT_NO_AVX2` forbids it).
+    #[inline(always)]
+    pub fn detect() -> Option<Avx512> {
+        (cfg!(target_arch = "x86_64") && crate::simd::avx512()).then_some(Avx512(()))
+    }
+}
+
+/// [`uniform_row`] of `x[0]`, `x[1]`, … two at a time in 16 lanes, row j into `live[j]`,
+/// `value[j]` and `y[j]`, as long as both VPLs of the next pair are uniform
+/// ([`avx512::uniform_row_pairs`], bitwise the same rows): returns the number of rows written.
+#[inline(always)]
+pub(super) fn uniform_row_pairs(
+    _cpu: Avx512, // the proof that the CPU has AVX-512F and DQ
+    x: &[Option<UniformVpl>],
+    r: &ReceiverLanes,
+    b: f32,
+    live: &mut [LaneMask],
+    value: &mut [[[f32; 8]; 3]],
+    y: &mut [[f32; 8]],
+) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    {
+        // SAFETY: an `Avx512` exists only where `avx512` found AVX-512F and DQ.
+        #[allow(unsafe_code)]
+        unsafe {
+            avx512::uniform_row_pairs(x, r, b, live, value, y)
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = (x, r, b, live, value, y);
+        0
+    }
+}
+
 /// [`uniform_contributions`] and then the row's [`row_luminance`] into `y`: in AVX2 where the
 /// CPU has it ([`avx2::uniform_row`], bitwise the same).
 #[inline(always)]
@@ -272,7 +316,7 @@ pub(super) struct ContributionTable {
     /// By row, a lane set where c exists and waits for its shadow ray.
     pub live: Vec<LaneMask>,
     /// By row and lane: the luminance of c, 0 where not live (for culling), written with the
-    /// row ([`ContributionTable::rows`]).
+    /// row ([`ContributionTable::row_slices`]).
     luminance: Vec<[f32; 8]>,
     /// The rows whose shadow rays are traced, in row order, with their live lanes as bits and
     /// whether the row is weak (kept by culling's roulette, weighted 1/p)
@@ -293,20 +337,17 @@ impl ContributionTable {
     /// `n` rows to be written in place, their previous contents stale (the buffers only grow):
     /// each row's live lanes, its values, and its [`row_luminance`], to be written once the
     /// other two are final (in the same loop, while the row is in cache and registers, where a
-    /// pass of its own over the table cost a quarter of culling's instructions).
+    /// pass of its own over the table cost a quarter of culling's instructions). As slices, for
+    /// the gather to write two rows at once where it can.
     #[inline(always)]
-    pub fn rows(
+    pub fn row_slices(
         &mut self,
         n: usize,
-    ) -> impl Iterator<Item = (&mut LaneMask, &mut [[f32; 8]; 3], &mut [f32; 8])> {
+    ) -> (&mut [LaneMask], &mut [[[f32; 8]; 3]], &mut [[f32; 8]]) {
         self.live.resize(n, [0; 8]);
         self.value.resize(n, [[0.0; 8]; 3]);
         self.luminance.resize(n, [0.0; 8]);
-        self.live
-            .iter_mut()
-            .zip(self.value.iter_mut())
-            .zip(self.luminance.iter_mut())
-            .map(|((live, value), y)| (live, value, y))
+        (&mut self.live, &mut self.value, &mut self.luminance)
     }
 
     /// Appends the row of one VPL (the tests build tables this way).

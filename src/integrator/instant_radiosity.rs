@@ -24,14 +24,27 @@
 //!   recursion adds L_e(h→y) at emitter hits: emission is counted exactly once either way (no
 //!   separate next-event estimation).
 //! - **The emitter VPLs are a set of their own**: N_e per pass from the direct-light sequence
-//!   (default one per camera sample, N_e = S), not the light paths' first vertices, so the
+//!   (default two per camera sample, N_e = 2S), not the light paths' first vertices, so the
 //!   points on the lights are counted apart from the paths. Measured on the Cornell box at 256²
 //!   (`scripts/ir-efficiency`, docs/performance.md "Third round"): at 32 paths per pass the
 //!   shadow rays fall from 33.1 M to 24.1 M per 8 passes while the non-emitter RMSE at equal
 //!   passes moves from 0.00478 to 0.00483; at 48 paths, 4, 8 and 16 emitter VPLs per pass give
 //!   0.00411, 0.00392 and 0.00388: the direct light is a small part of the noise. (Both before
 //!   the light paths' emission direction moved to dimensions 0, 1.)
-//! - **24 light paths per camera sample, the weak VPLs culled** (N = 192, S = 8, t = 0.2):
+//! - **48 light paths and 2 emitter VPLs per camera sample** (N = 384, N_e = 16, S = 8; 24 and 1
+//!   before): a gather's rows are cheap (16 lanes at once in AVX-512), its camera paths are not,
+//!   so more VPLs per camera sample pay. Measured on the Cornell box 256² with
+//!   `scripts/ir-efficiency --seeds 24`, the MSE of a setting to 1.4–3 % (the VPL sets' smooth
+//!   error varies much from seed to seed: two seeds had hidden this; docs/performance.md,
+//!   "Seventeenth round"). MSE × s (median / fastest seconds) against 24 paths and 1 emitter VPL:
+//!   32 and 2 give 0.81 / 0.84, 48 and 2 give 0.74 / 0.73, 64 and 2 give 0.72 / 0.80; with
+//!   S = 8, 384 and 16 against 192 and 8 give 0.78 / 0.85. Where the error is not the VPL set's
+//!   (cornell-specular, 92 % of whose squared error is in 1 % of its pixels: caustics of the
+//!   camera paths) the MSE stays and the pass costs up to a tenth more (48 and 2: 0.97 / 1.11).
+//!   The second emitter VPL is for short renders: at 48 paths, 2 against 1 give 0.85 of the
+//!   MSE at 8 passes and 0.975 at 32 (the passes' Sobol' points on the lights stratify the
+//!   direct light); 3 give 1.03 at 32 (weaker emitter VPLs fall below the culling threshold).
+//! - **The weak VPLs culled** (t = 0.2):
 //!   every VPL's unoccluded term is cheap (8 lanes at once), its shadow rays are not, so the
 //!   gather evaluates four times the VPLs of the earlier default (6 per sample, no culling) and
 //!   traces a weak one in proportion to what it gives the octet (`ContributionTable::cull`).
@@ -68,16 +81,16 @@
 //! | name        | meaning                                              | default          |
 //! |-------------|------------------------------------------------------|------------------|
 //! | `bound`     | b, in 1/length² of the scene's units                 | (10/D)²          |
-//! | `vpl_paths` | light paths per pass (N)                             | 192              |
-//! | `direct_vpls` | emitter VPLs per pass (N_e), the direct light      | S                |
+//! | `vpl_paths` | light paths per pass (N)                             | 384              |
+//! | `direct_vpls` | emitter VPLs per pass (N_e), the direct light      | 2S               |
 //! | `subsets`   | camera samples per pixel per pass = VPL subsets (S)  | 8                |
 //! | `shadow_cull` | culling threshold T relative to each receiver's VPL sum, decided per VPL of the octet (`ContributionTable::cull`) | 0.2 |
 //!
-//! A render bounded by time alone takes passes of S = 1, N = 24 (`crate::render::ir_settings`).
+//! A render bounded by time alone takes passes of S = 1, N = 48, N_e = 2 (`crate::render::ir_settings`).
 
 use super::gather::{
-    row_luminance, set_bits, uniform_contribution, uniform_row, Avx2, ContributionTable,
-    ReceiverLanes, LIVE,
+    row_luminance, set_bits, uniform_contribution, uniform_row, uniform_row_pairs, Avx2, Avx512,
+    ContributionTable, ReceiverLanes, LIVE,
 };
 use super::residual_reach::ResidualReach;
 use super::{contributes, IrSettings, RayCounts};
@@ -99,10 +112,13 @@ use glam::Vec3;
 pub const SAFETY_DEPTH: u32 = 1024;
 /// Default caustic light paths per pass, per pixel of the film (M = this × width × height).
 pub const DEFAULT_CAUSTIC_PATHS_PER_PIXEL: f32 = 1.0;
-/// Default light paths per pass: 24 per camera sample (see the module doc's decisions).
-pub const DEFAULT_VPL_PATHS: u32 = 192;
+/// Default light paths per pass: 48 per camera sample (see the module doc's decisions).
+pub const DEFAULT_VPL_PATHS: u32 = 384;
 /// Default camera samples per pixel per pass (= VPL subsets).
 pub const DEFAULT_SUBSETS: u32 = 8;
+/// Default emitter VPLs per camera sample of a pass: N_e = this × S (see the module doc's
+/// decisions).
+pub const DIRECT_VPLS_PER_SAMPLE: u32 = 2;
 /// Default shadow-ray culling threshold, relative to each receiver's unoccluded VPL sum.
 pub const DEFAULT_SHADOW_CULL: f32 = 0.2;
 
@@ -342,7 +358,7 @@ impl InstantRadiosity {
                 "--samples-per-pass {subsets}: expected 1 to --vpl-paths ({paths}), one VPL subset per camera sample"
             )));
         }
-        let direct = ir.direct_vpls.unwrap_or(subsets);
+        let direct = ir.direct_vpls.unwrap_or(DIRECT_VPLS_PER_SAMPLE * subsets);
         if direct == 0 {
             return Err(Error::Settings(
                 "--direct-vpls must be at least 1: the emitter VPLs are the direct light".into(),
@@ -1000,9 +1016,34 @@ impl InstantRadiosity {
         // pass built without views) takes the general path.
         let uniform = pass.subset_uniform(subset);
         let cpu = Avx2::detect();
-        for (j, (vpl, (live, value, y))) in vpls.iter().zip(table.rows(vpls.len())).enumerate() {
-            let uniform = uniform.get(j).and_then(Option::as_ref);
-            let one_by_one = match uniform {
+        // Uniform VPLs' rows two at a time in 16 lanes where the CPU has AVX-512 and no
+        // receiver is computed one at a time (bitwise the same rows).
+        let pairs = Avx512::detect().filter(|_| scalar == 0);
+        let (live_rows, value_rows, y_rows) = table.row_slices(vpls.len());
+        let mut j = 0;
+        while j < vpls.len() {
+            if let Some(wide) = pairs {
+                j += uniform_row_pairs(
+                    wide,
+                    uniform.get(j..).unwrap_or(&[]),
+                    &lanes,
+                    self.bound,
+                    &mut live_rows[j..],
+                    &mut value_rows[j..],
+                    &mut y_rows[j..],
+                );
+                if j >= vpls.len() {
+                    break;
+                }
+            }
+            let (vpl, live, value, y) = (
+                &vpls[j],
+                &mut live_rows[j],
+                &mut value_rows[j],
+                &mut y_rows[j],
+            );
+            j += 1;
+            let one_by_one = match uniform.get(j - 1).and_then(Option::as_ref) {
                 Some(u) => {
                     uniform_row(cpu, u, &lanes, self.bound, live, value, y);
                     scalar

@@ -118,8 +118,10 @@ pub struct Vpl {
 
 /// What the gather needs of a VPL that radiates uniformly over its lit side, in 60 bytes (the
 /// [`Vpl`] it comes from holds a whole BSDF), computed once per pass ([`VplPass::uniform`])
-/// instead of once per gather.
+/// instead of once per gather. `repr(C)`: the gather's AVX-512 rows load its first 14 floats
+/// (p, n, ng, radiated, arrived) as one vector (`integrator::gather::avx512`).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
 pub struct UniformVpl {
     /// Position x.
     pub p: Vec3,
@@ -138,6 +140,12 @@ pub struct UniformVpl {
 }
 
 const _: () = assert!(std::mem::size_of::<Option<UniformVpl>>() == 60);
+// The 14 floats in the order the AVX-512 rows read them, before `surface`.
+const _: () = assert!(std::mem::offset_of!(UniformVpl, n) == 12);
+const _: () = assert!(std::mem::offset_of!(UniformVpl, ng) == 24);
+const _: () = assert!(std::mem::offset_of!(UniformVpl, radiated) == 36);
+const _: () = assert!(std::mem::offset_of!(UniformVpl, arrived) == 48);
+const _: () = assert!(std::mem::offset_of!(UniformVpl, surface) == 56);
 
 impl UniformVpl {
     /// `vpl`'s, when it radiates uniformly.

@@ -219,14 +219,14 @@ pub(super) fn decide(rows: Rows<'_>, mut roulette: Roulette<'_>, inverse: &[f32;
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::super::{decide as portable_decide, mask_of, row_luminance, uniform_contributions};
     use super::*;
     use glam::Vec3;
 
     /// A small deterministic generator of awkward floats: mostly ordinary values of both signs,
     /// with zeros (both signs), NaNs, infinities and tiny values mixed in.
-    struct Floats(u64);
+    pub(in super::super) struct Floats(pub u64);
 
     impl Floats {
         fn next(&mut self) -> f32 {
@@ -258,12 +258,46 @@ mod tests {
         fn lanes(&mut self) -> [f32; 8] {
             std::array::from_fn(|_| self.next())
         }
+        /// 8 receivers of awkward values, some lanes inactive.
+        pub(in super::super) fn receivers(&mut self) -> ReceiverLanes {
+            let mut r = ReceiverLanes::default();
+            for l in 0..8 {
+                let (p, ng, ns, albedo) =
+                    (self.vec3(), self.vec3(), self.vec3(), self.vec3().abs());
+                let (side, wo_z) = (self.next(), self.next());
+                r.set(l, p, ng, ns, side, wo_z, albedo);
+                if self.next() > 1.0 {
+                    r.active[l] = 0;
+                }
+            }
+            r
+        }
+        /// A uniform VPL for test `case`: in some cases exactly at a receiver, very bright, or
+        /// an area emitter.
+        pub(in super::super) fn uniform_vpl(
+            &mut self,
+            case: usize,
+            r: &ReceiverLanes,
+        ) -> UniformVpl {
+            UniformVpl {
+                p: if case % 7 == 0 {
+                    Vec3::from_array([r.p[0][0], r.p[1][0], r.p[2][0]])
+                } else {
+                    self.vec3() * 3.0
+                },
+                n: self.vec3(),
+                ng: self.vec3(),
+                radiated: self.vec3().abs() * if case % 11 == 0 { 1e38 } else { 1.0 },
+                arrived: (self.next(), self.next()),
+                surface: case % 3 != 0,
+            }
+        }
     }
 
     /// The bits of each float, every NaN as one value: which NaN an operation returns
     /// depends on its operand order, which the compiler may swap in a commutative product; a
     /// NaN term is counted as invalid whatever its payload.
-    fn bits<const N: usize>(a: [f32; N]) -> [u32; N] {
+    pub(in super::super) fn bits<const N: usize>(a: [f32; N]) -> [u32; N] {
         a.map(|v| if v.is_nan() { u32::MAX } else { v.to_bits() })
     }
 
@@ -274,28 +308,9 @@ mod tests {
         }
         let mut f = Floats(7);
         for case in 0..20_000 {
-            let mut r = ReceiverLanes::default();
-            for l in 0..8 {
-                let (p, ng, ns, albedo) = (f.vec3(), f.vec3(), f.vec3(), f.vec3().abs());
-                let (side, wo_z) = (f.next(), f.next());
-                r.set(l, p, ng, ns, side, wo_z, albedo);
-                if f.next() > 1.0 {
-                    r.active[l] = 0;
-                }
-            }
+            let r = f.receivers();
             // Some rows with receivers exactly at the VPL or on its plane.
-            let x = UniformVpl {
-                p: if case % 7 == 0 {
-                    Vec3::from_array([r.p[0][0], r.p[1][0], r.p[2][0]])
-                } else {
-                    f.vec3() * 3.0
-                },
-                n: f.vec3(),
-                ng: f.vec3(),
-                radiated: f.vec3().abs() * if case % 11 == 0 { 1e38 } else { 1.0 },
-                arrived: (f.next(), f.next()),
-                surface: case % 3 != 0,
-            };
+            let x = f.uniform_vpl(case, &r);
             let b = [1e-4, 1.0, 30.0, f32::INFINITY][case % 4];
             let (mut live, mut value) = ([0u32; 8], [[0.0f32; 8]; 3]);
             uniform_contributions(&x, &r, b, &mut live, &mut value);
