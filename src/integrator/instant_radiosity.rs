@@ -358,7 +358,9 @@ impl InstantRadiosity {
                 "--samples-per-pass {subsets}: expected 1 to --vpl-paths ({paths}), one VPL subset per camera sample"
             )));
         }
-        let direct = ir.direct_vpls.unwrap_or(DIRECT_VPLS_PER_SAMPLE * subsets);
+        let direct = ir
+            .direct_vpls
+            .unwrap_or(DIRECT_VPLS_PER_SAMPLE.saturating_mul(subsets));
         if direct == 0 {
             return Err(Error::Settings(
                 "--direct-vpls must be at least 1: the emitter VPLs are the direct light".into(),
