@@ -165,25 +165,26 @@ pub fn checkpoint_settings(scene: &Scene, settings: &RenderSettings) -> Vec<(Str
 
 /// Camera samples each pixel takes per pass under `settings` (1 for the path tracer).
 pub fn samples_per_pass(settings: &RenderSettings) -> u32 {
-    use crate::integrator::instant_radiosity::{DEFAULT_SUBSETS, DEFAULT_VPL_PATHS};
+    use crate::integrator::instant_radiosity::DEFAULT_SUBSETS;
     let ir = ir_settings(settings);
     match settings.integrator {
         crate::integrator::IntegratorKind::Path => 1,
-        _ => ir
-            .samples_per_pass
-            .unwrap_or(DEFAULT_SUBSETS.min(ir.vpl_paths.unwrap_or(DEFAULT_VPL_PATHS).max(1))),
+        _ => ir.samples_per_pass.unwrap_or(
+            ir.vpl_paths
+                .map_or(DEFAULT_SUBSETS, |n| DEFAULT_SUBSETS.min(n.max(1))),
+        ),
     }
 }
 
-/// Camera samples per pixel and light paths of a pass in a render bounded by time alone.
-pub const TIME_LIMITED_PASS: (u32, u32) = (1, 48);
+/// Camera samples per pixel of a pass in a render bounded by time alone (its light paths and
+/// emitter VPLs follow per sample, `InstantRadiosity::new`).
+pub const TIME_LIMITED_SAMPLES_PER_PASS: u32 = 1;
 
 /// The instant-radiosity settings a render uses: `settings.ir`, except that a render bounded by
 /// time alone (no pass count, no pass range) whose pass size was left to the defaults takes
-/// passes an eighth the default size, [`TIME_LIMITED_PASS`]: the same 48 light paths (and, by
-/// default, 2 emitter VPLs) per camera sample, so the same estimator per sample, in units small
-/// enough that a short budget is not
-/// lost to a pass that does not fit. Measured (docs/performance.md): quarter-size passes (2
+/// passes an eighth the default size, [`TIME_LIMITED_SAMPLES_PER_PASS`]: the same light paths
+/// and emitter VPLs per camera sample, so the same estimator per sample, in units small
+/// enough that a short budget is not lost to a pass that does not fit. Measured (docs/performance.md): quarter-size passes (2
 /// samples of 48 paths) against the default ones at 1 s, Mitsuba 3 in the same run, with 4
 /// paths per sample then: the default passes fitted once, in 0.53 s, for a non-emitter RMSE of
 /// 0.75× Mitsuba's; the small ones five times in 0.86 s, 0.65×; at 8 s both gave 0.69–0.70×.
@@ -194,8 +195,7 @@ pub fn ir_settings(settings: &RenderSettings) -> IrSettings {
     let time_alone =
         settings.time_limit.is_some() && settings.spp.is_none() && settings.pass_range.is_none();
     if time_alone && ir.samples_per_pass.is_none() && ir.vpl_paths.is_none() {
-        (ir.samples_per_pass, ir.vpl_paths) =
-            (Some(TIME_LIMITED_PASS.0), Some(TIME_LIMITED_PASS.1));
+        ir.samples_per_pass = Some(TIME_LIMITED_SAMPLES_PER_PASS);
     }
     ir
 }

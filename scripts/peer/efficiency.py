@@ -53,6 +53,10 @@ def main(argv=None):
     p.add_argument("--scene", default="cornell-box@256x256", help="SCENE@WxH (default %(default)s)")
     p.add_argument("--reference-spp", type=int, default=16384)
     p.add_argument("--rounds", type=int, default=3)
+    p.add_argument("--reference", type=Path, metavar="EXR",
+                   help="a radiant reference (`radiant reference`, its .even-*.exr and .odd-*.exr "
+                        "halves beside it) instead of Mitsuba's, for scenes the peer check cannot "
+                        "convert (glossy lobes); the errors are then over all pixels")
     p.add_argument("--seeds", type=int, default=2,
                    help="seeds 1..SEEDS in the first round, for the MSE and its standard error "
                         "(default %(default)s; the VPL sets' smooth error varies much from seed to "
@@ -81,15 +85,23 @@ def main(argv=None):
     scene = mitsuba_scene.load(path, resolution)
     w, h = scene.resolution
     work = peer.ROOT / "target" / "peer" / "scenes" / f"{scene.name}-{w}x{h}"
-    xml, digest = mitsuba_scene.write(scene, work)
-    # Mitsuba only reads images and renders the (cached) reference here, untimed. Dr.Jit with a
-    # pool of one thread hangs in the first Bitmap read (seen with --threads 1), so it keeps two.
-    m = peer.Mitsuba(xml, max(args.threads, 2))
-    keep = ~m.emitter_mask()
-    refs = peer.ROOT / "target" / "peer" / "references"
-    refs.mkdir(parents=True, exist_ok=True)
-    ref = peer.render_reference(
-        m, refs / f"{scene.name}-{w}x{h}-{args.reference_spp}spp-{digest}.npz", args.reference_spp)
+    if args.reference:
+        # A radiant reference: every pixel counts (radiant's emitter mask is not exported).
+        work.mkdir(parents=True, exist_ok=True)
+        ref = RadiantReference(args.reference, (h, w))
+        keep = np.ones((h, w), dtype=bool)
+    else:
+        xml, digest = mitsuba_scene.write(scene, work)
+        # Mitsuba only reads images and renders the (cached) reference here, untimed. Dr.Jit
+        # with a pool of one thread hangs in the first Bitmap read (seen with --threads 1), so
+        # it keeps two.
+        m = peer.Mitsuba(xml, max(args.threads, 2))
+        keep = ~m.emitter_mask()
+        refs = peer.ROOT / "target" / "peer" / "references"
+        refs.mkdir(parents=True, exist_ok=True)
+        ref = peer.render_reference(
+            m, refs / f"{scene.name}-{w}x{h}-{args.reference_spp}spp-{digest}.npz",
+            args.reference_spp)
 
     host = peer.machine()
     print(f"# {scene.name} {w}x{h}, {args.threads} threads, {host.get('model', '?')}, "
@@ -150,6 +162,30 @@ def main(argv=None):
     print(f"load after: {peer.uptime()}")
     if args.error_maps:
         write_error_maps(mi, args.error_maps, errors, ref, keep)
+
+
+class RadiantReference:
+    """A `radiant reference` EXR as `peer.rmse` reads a reference: its mean, and the variance of
+    that mean from its two half means E and O, (E − O)²/4 (equal halves)."""
+
+    def __init__(self, path: Path, shape):
+        self.image, _ = peer.read_exr(path)
+        if self.image.shape[:2] != shape:
+            raise SystemExit(f"ir-efficiency: {path}: {self.image.shape[1]}x{self.image.shape[0]}, "
+                             f"expected the scene's {shape[1]}x{shape[0]}")
+        stem = path.name.removesuffix(".exr")
+        halves = [sorted(path.parent.glob(f"{stem}.{half}-*.exr")) for half in ("even", "odd")]
+        if not all(halves):
+            raise SystemExit(f"ir-efficiency: {path}: expected its halves {stem}.even-*.exr and "
+                             f"{stem}.odd-*.exr beside it (as `radiant reference` writes them)")
+        even, odd = (peer.read_exr(h[-1])[0] for h in halves)
+        self.variance = (even - odd) ** 2 / 4.0
+
+    def mean(self):
+        return self.image
+
+    def halves_variance(self):
+        return self.variance
 
 
 def top_shares(image, ref, keep, fractions):

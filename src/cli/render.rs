@@ -59,7 +59,7 @@ pub struct RenderArgs {
     /// ("inf" for none) [default: (10 / bounding-box diagonal)²].
     #[arg(long, value_name = "B")]
     pub bound: Option<f32>,
-    /// Instant radiosity: light paths per pass [default: 384].
+    /// Instant radiosity: light paths per pass [default: 48 per camera sample of the pass, 24 in a scene with glossy lobes].
     #[arg(long, value_name = "N")]
     pub vpl_paths: Option<u32>,
     /// Instant radiosity: camera samples per pixel per pass, each with its own interleaved VPL subset.

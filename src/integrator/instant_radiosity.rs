@@ -32,7 +32,7 @@
 //!   0.00411, 0.00392 and 0.00388: the direct light is a small part of the noise. (Both before
 //!   the light paths' emission direction moved to dimensions 0, 1.)
 //! - **48 light paths and 2 emitter VPLs per camera sample** (N = 384, N_e = 16, S = 8; 24 and 1
-//!   before): a gather's rows are cheap (16 lanes at once in AVX-512), its camera paths are not,
+//!   before), 24 paths in scenes with glossy lobes: a gather's uniform rows are cheap (16 lanes at once in AVX-512), its camera paths are not,
 //!   so more VPLs per camera sample pay. Measured on the Cornell box 256² with
 //!   `scripts/ir-efficiency --seeds 24`, the MSE of a setting to 1.4–3 % (the VPL sets' smooth
 //!   error varies much from seed to seed: two seeds had hidden this; docs/performance.md,
@@ -41,6 +41,9 @@
 //!   S = 8, 384 and 16 against 192 and 8 give 0.78 / 0.85. Where the error is not the VPL set's
 //!   (cornell-specular, 92 % of whose squared error is in 1 % of its pixels: caustics of the
 //!   camera paths) the MSE stays and the pass costs up to a tenth more (48 and 2: 0.97 / 1.11).
+//!   With glossy lobes the MSE stays as well (cornell-glossy 128², 91 % of it in 1 % of the
+//!   pixels) and the pass costs a quarter more (1.26 / 1.28): a glossy VPL's row and a glossy
+//!   receiver's lanes are computed one at a time, so such scenes keep 24 paths per sample.
 //!   The second emitter VPL is for short renders: at 48 paths, 2 against 1 give 0.85 of the
 //!   MSE at 8 passes and 0.975 at 32 (the passes' Sobol' points on the lights stratify the
 //!   direct light); 3 give 1.03 at 32 (weaker emitter VPLs fall below the culling threshold).
@@ -81,12 +84,12 @@
 //! | name        | meaning                                              | default          |
 //! |-------------|------------------------------------------------------|------------------|
 //! | `bound`     | b, in 1/length² of the scene's units                 | (10/D)²          |
-//! | `vpl_paths` | light paths per pass (N)                             | 384              |
+//! | `vpl_paths` | light paths per pass (N)                             | 48S (glossy: 24S) |
 //! | `direct_vpls` | emitter VPLs per pass (N_e), the direct light      | 2S               |
 //! | `subsets`   | camera samples per pixel per pass = VPL subsets (S)  | 8                |
 //! | `shadow_cull` | culling threshold T relative to each receiver's VPL sum, decided per VPL of the octet (`ContributionTable::cull`) | 0.2 |
 //!
-//! A render bounded by time alone takes passes of S = 1, N = 48, N_e = 2 (`crate::render::ir_settings`).
+//! A render bounded by time alone takes passes of S = 1 (so N = 48 or 24, N_e = 2) (`crate::render::ir_settings`).
 
 use super::gather::{
     row_luminance, set_bits, uniform_contribution, uniform_row, uniform_row_pairs, Avx2, Avx512,
@@ -112,8 +115,20 @@ use glam::Vec3;
 pub const SAFETY_DEPTH: u32 = 1024;
 /// Default caustic light paths per pass, per pixel of the film (M = this × width × height).
 pub const DEFAULT_CAUSTIC_PATHS_PER_PIXEL: f32 = 1.0;
-/// Default light paths per pass: 48 per camera sample (see the module doc's decisions).
-pub const DEFAULT_VPL_PATHS: u32 = 384;
+/// Default light paths per camera sample of a pass, N = this × S, in a scene without glossy
+/// lobes (see the module doc's decisions).
+pub const VPL_PATHS_PER_SAMPLE: u32 = 48;
+/// The same in a scene with glossy lobes, whose VPLs' rows are computed a receiver at a time.
+pub const VPL_PATHS_PER_SAMPLE_GLOSSY: u32 = 24;
+
+/// Default light paths per camera sample for a scene with these features.
+pub fn vpl_paths_per_sample(features: &crate::scene::Features) -> u32 {
+    if features.glossy {
+        VPL_PATHS_PER_SAMPLE_GLOSSY
+    } else {
+        VPL_PATHS_PER_SAMPLE
+    }
+}
 /// Default camera samples per pixel per pass (= VPL subsets).
 pub const DEFAULT_SUBSETS: u32 = 8;
 /// Default emitter VPLs per camera sample of a pass: N_e = this × S (see the module doc's
@@ -346,10 +361,13 @@ impl InstantRadiosity {
         scene: &Scene,
         resolution: (u32, u32),
     ) -> Result<Self> {
-        let paths = ir.vpl_paths.unwrap_or(DEFAULT_VPL_PATHS);
-        let subsets = ir
-            .samples_per_pass
-            .unwrap_or(DEFAULT_SUBSETS.min(paths.max(1)));
+        let subsets = ir.samples_per_pass.unwrap_or(
+            ir.vpl_paths
+                .map_or(DEFAULT_SUBSETS, |n| DEFAULT_SUBSETS.min(n.max(1))),
+        );
+        let paths = ir
+            .vpl_paths
+            .unwrap_or(vpl_paths_per_sample(&scene.features()).saturating_mul(subsets));
         if paths == 0 {
             return Err(Error::Settings("--vpl-paths must be at least 1".into()));
         }
