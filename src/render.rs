@@ -184,10 +184,11 @@ pub const TIME_LIMITED_SAMPLES_PER_PASS: u32 = 1;
 /// time alone (no pass count, no pass range) whose pass size was left to the defaults takes
 /// passes an eighth the default size, [`TIME_LIMITED_SAMPLES_PER_PASS`]: the same light paths
 /// and emitter VPLs per camera sample, so the same estimator per sample, in units small
-/// enough that a short budget is not lost to a pass that does not fit. Measured (docs/performance.md): quarter-size passes (2
-/// samples of 48 paths) against the default ones at 1 s, Mitsuba 3 in the same run, with 4
-/// paths per sample then: the default passes fitted once, in 0.53 s, for a non-emitter RMSE of
-/// 0.75× Mitsuba's; the small ones five times in 0.86 s, 0.65×; at 8 s both gave 0.69–0.70×.
+/// enough that a short budget is not lost to a pass that does not fit. Measured
+/// (docs/performance.md): quarter-size passes (2 samples of 48 paths) against the default ones
+/// at 1 s, Mitsuba 3 in the same run, with 4 paths per sample then: the default passes fitted
+/// once, in 0.53 s, for a non-emitter RMSE of 0.75× Mitsuba's; the small ones five times in
+/// 0.86 s, 0.65×; at 8 s both gave 0.69–0.70×.
 /// Eighth-size against quarter-size (eleventh round, Cornell box 256²): MSE × s 0.95 at equal
 /// passes; at `--time 1`, 11–12 spp in 0.92–0.99 s against 6–12 spp in 0.81–0.97 s.
 pub fn ir_settings(settings: &RenderSettings) -> IrSettings {

@@ -26,7 +26,7 @@
 //! [`crate::sampling::SampleStream::block8`] after the same check), and the gather's row and
 //! culling loops in AVX2 (`integrator::gather::avx2`, entered from `gather::uniform_row` and
 //! `ContributionTable::cull` after the same check), and its pairs of rows in AVX-512
-//! (`integrator::gather::avx512`, entered from `gather::uniform_row_pair` after [`avx512`]).
+//! (`integrator::gather::avx512`, entered from `gather::uniform_row_pairs` after [`avx512`]).
 #![allow(unsafe_code)]
 
 use std::sync::OnceLock;
