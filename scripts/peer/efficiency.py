@@ -2,12 +2,14 @@
 
 For one scene and several settings ("NAME=FLAGS", FLAGS passed to `radiant render`; a first word
 "@BINARY" renders that setting with another radiant binary, e.g. an older commit's): each
-setting renders with seeds 1 to SEEDS (default 2; deterministic images), then with seed 1 again for
-ROUNDS − 1 more rounds, the settings alternating within each round so that the machine's drift
-falls on all of them alike. Printed per setting: the median render seconds (from the EXR
-header, so loading and writing are not counted) with their range, the RMSE over the pixels that
-do not see an emitter against the cached Mitsuba reference of scripts/peer-mitsuba (seeds 1 to SEEDS,
-the reference's own variance subtracted), and MSE × seconds, the inverse of the efficiency,
+setting renders with seeds 1 to SEEDS (default 2; deterministic images), then with seed 1
+again for ROUNDS − 1 more rounds, the settings alternating within each round so that the
+machine's drift falls on all of them alike. Printed per setting: the median render seconds
+(from the EXR header, so loading and writing are not counted) with their range, the RMSE over
+the pixels that do not see an emitter against the cached Mitsuba reference of
+scripts/peer-mitsuba (or over all pixels against a radiant reference, `--reference`), the mean
+MSE of seeds 1 to SEEDS with its standard error (the reference's own variance subtracted), and
+MSE × seconds, the inverse of the efficiency,
 relative to the first setting: below 1 is better at equal time; and the variance of one render
 from the two seeds, Σ (A − B)² / 2 over the values of the pixels that do not see an emitter,
 which needs no reference and so also
