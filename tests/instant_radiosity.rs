@@ -307,7 +307,8 @@ fn shadow_ray_culling_traces_fewer_rays_and_keeps_the_mean() {
 /// Cornell box and on the light next to a wall, where most of the direct light near the light is
 /// bounded away and comes back through residual rays. Without shadow-ray culling, so that the
 /// shadow rays count the emitter VPLs (culling decides against each receiver's VPL sum, which the
-/// emitter VPLs change: with 192 light paths, 64 weak emitter VPLs traced fewer rays than one).
+/// emitter VPLs change: with the 192 light paths of the defaults then, 64 weak emitter VPLs traced
+/// fewer rays than one).
 #[test]
 fn the_number_of_emitter_vpls_changes_the_noise_not_the_mean() {
     for name in ["cornell-box", "stiff/light-near-wall"] {

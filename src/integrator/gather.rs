@@ -12,7 +12,9 @@
 //! `InstantRadiosity::unoccluded_contribution` calls, so a lane's value is bitwise the scalar
 //! one; the loops are plain enough for the compiler to vectorise in the AVX2 build
 //! ([`crate::simd`]). The two hottest, a uniform VPL's row and culling's decisions, also have
-//! forms in AVX2 intrinsics (`avx2`), bitwise these, used where the CPU has AVX2.
+//! forms in AVX2 intrinsics (`avx2`), bitwise these, used where the CPU has AVX2; the row also
+//! has a form that computes two VPLs' rows at once in AVX-512 (`avx512`), used where the CPU has
+//! AVX-512F and DQ.
 
 use crate::material::luminance;
 #[cfg(target_arch = "x86_64")]

@@ -32,12 +32,14 @@
 //!   0.00411, 0.00392 and 0.00388: the direct light is a small part of the noise. (Both before
 //!   the light paths' emission direction moved to dimensions 0, 1.)
 //! - **48 light paths and 2 emitter VPLs per camera sample** (N = 384, N_e = 16, S = 8; 24 and 1
-//!   before), 24 paths in scenes with glossy lobes: a gather's uniform rows are cheap (16 lanes at once in AVX-512), its camera paths are not,
-//!   so more VPLs per camera sample pay. Measured on the Cornell box 256² with
+//!   before), 24 paths in scenes with glossy lobes: a gather's uniform rows are cheap (8 lanes
+//!   at once, 16 in AVX-512), its camera paths are not, so more VPLs per camera sample pay.
+//!   Measured on the Cornell box 256² with
 //!   `scripts/ir-efficiency --seeds 24`, the MSE of a setting to 1.4–3 % (the VPL sets' smooth
 //!   error varies much from seed to seed: two seeds had hidden this; docs/performance.md,
 //!   "Seventeenth round"). MSE × s (median / fastest seconds) against 24 paths and 1 emitter VPL:
-//!   32 and 2 give 0.81 / 0.84, 48 and 2 give 0.74 / 0.73, 64 and 2 give 0.72 / 0.80; with
+//!   32 and 2 give 0.81 / 0.84, 48 and 2 give 0.74 / 0.73, 64 and 2 give 0.72 / 0.80 (with the
+//!   AVX2 rows, as a CPU without AVX-512 runs them, 48 and 2 gave 0.88 / 0.88); with
 //!   S = 8, 384 and 16 against 192 and 8 give 0.78 / 0.85. Where the error is not the VPL set's
 //!   (cornell-specular, 92 % of whose squared error is in 1 % of its pixels: caustics of the
 //!   camera paths) the MSE stays and the pass costs up to a tenth more (48 and 2: 0.97 / 1.11).
