@@ -59,19 +59,23 @@ impl Glossy {
         self.diffuse_probability
     }
 
-    /// `cos^n α` with `cos α = ŵi·R(ŵo)`, in f64 with both directions renormalised (see module
-    /// doc), 0 beyond 90°.
+    /// `cos^n α` with `cos α = ŵi·R(ŵo)`, in f64 for renormalised directions (see module doc):
+    /// `cos α = (wi·R(wo)) / √(|wi|²|R(wo)|²)`, one root and one division (normalising each
+    /// direction took two of each, and their latency was most of the lobe's cost), 0 beyond 90°.
+    #[inline]
     fn phong_cosine_power(&self, wo: Vec3, wi: Vec3) -> f64 {
-        let r = reflect_local(wo).as_dvec3().normalize_or_zero();
-        let cos_alpha = r.dot(wi.as_dvec3().normalize_or_zero()).min(1.0);
-        if cos_alpha <= 0.0 {
-            0.0
-        } else {
-            cos_alpha.powf(self.exponent as f64)
+        let (r, wi) = (reflect_local(wo).as_dvec3(), wi.as_dvec3());
+        let dot = r.dot(wi);
+        // (Also 0 for a zero-length or NaN direction.)
+        if !(dot > 0.0) {
+            return 0.0;
         }
+        let cos_alpha = (dot / (r.length_squared() * wi.length_squared()).sqrt()).min(1.0);
+        power(cos_alpha, self.exponent)
     }
 
     /// `Kd/π + Ks·(n+2)/(2π)·cos^n α` on the side of `wo`, 0 across the surface.
+    #[inline]
     pub fn eval(&self, wo: Vec3, wi: Vec3) -> Vec3 {
         let Some((wo, wi)) = reflection_configuration(wo, wi) else {
             return Vec3::ZERO;
@@ -83,6 +87,7 @@ impl Glossy {
 
     /// Mixture density `P_d·cos θi/π + (1 − P_d)·(n+1)/(2π)·cos^n α` on the side of `wo`, 0
     /// across the surface (where `sample` returns `None`).
+    #[inline]
     pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
         let Some((wo, wi)) = reflection_configuration(wo, wi) else {
             return 0.0;
@@ -133,5 +138,68 @@ impl Glossy {
         let offset =
             frame.n * cos_alpha_minus_one + (frame.s * phi.cos() + frame.t * phi.sin()) * sin_alpha;
         frame.n + offset
+    }
+}
+
+/// Exponents up to this are raised by [`power`]'s squarings (at most 21 products).
+const SQUARING_EXPONENTS: f32 = (1 << 20) as f32;
+
+/// `x^n` for x in (0, 1] and a Phong exponent n ≥ 0: for an integer n up to
+/// [`SQUARING_EXPONENTS`] (MTL's `Ns` mostly is one) by repeated squaring, else `powf`.
+///
+/// Why: the glossy lobe is evaluated for every VPL at every glossy receiver, and `powf` was 11 %
+/// of `ir`'s time on `scenes/cornell-glossy` (perf, docs/performance.md "Eighteenth round").
+/// The squarings are plain f64 products in a fixed order, so every build gives the same bits
+/// (`f64::powi` promises no precision and may differ between builds). Each product rounds once,
+/// and a rounding error in a factor raised to 2^k grows 2^k-fold, so the relative error is at most
+/// about 2n·2⁻⁵³: 2e-12 at n = 1e4, far below f32's 6e-8 (the test below compares with `powf`).
+#[inline]
+fn power(x: f64, n: f32) -> f64 {
+    if !(n.fract() == 0.0 && n <= SQUARING_EXPONENTS) {
+        return x.powf(n as f64);
+    }
+    let (mut base, mut bits, mut product) = (x, n as u32, 1.0f64);
+    while bits != 0 {
+        if bits & 1 == 1 {
+            product *= base;
+        }
+        base *= base;
+        bits >>= 1;
+    }
+    product
+}
+
+#[cfg(test)]
+mod power_tests {
+    use super::power;
+
+    #[test]
+    fn squarings_agree_with_powf() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        for n in [
+            0.0f32, 1.0, 2.0, 3.0, 20.0, 200.0, 1e4, 12_345.0, 1e6, 20.5, 96.078_43,
+        ] {
+            for _ in 0..2000 {
+                state = state
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1);
+                // Cosines spread over (0, 1], most of them near 1 where a sharp lobe lives.
+                let t = (state >> 11) as f64 / (1u64 << 53) as f64;
+                let x = (1.0 - t * t * t).max(1e-300);
+                let (got, want) = (power(x, n), x.powf(n as f64));
+                // The doc's bound, 2n·2⁻⁵³, with room for powf's own rounding.
+                let bound = (2.0 * n as f64 + 8.0) * f64::EPSILON / 2.0;
+                if want > 1e-290 {
+                    assert!(
+                        ((got - want) / want).abs() <= bound,
+                        "{x}^{n}: {got} against powf's {want}"
+                    );
+                } else {
+                    assert!(got <= 1e-280, "{x}^{n}: {got} against powf's {want}");
+                }
+            }
+        }
+        assert_eq!(power(1.0, 1e4), 1.0);
+        assert_eq!(power(0.5, 0.0), 1.0);
     }
 }
