@@ -322,7 +322,9 @@ struct Receiver {
     wo_local: Vec3,
     /// wo · n_g: the side the receiver is seen from.
     side: f32,
-    /// ρ/π for a diffuse receiver, which needs no frame change.
+    /// The connectable part f_c where it is one constant on the side seen (ρ/π of a Lambertian
+    /// receiver, k_d/π of a Phong one whose glossy lobe is a chain lobe): such a receiver needs
+    /// no frame change, and its contributions from uniform VPLs are the lanes'.
     diffuse: Option<Vec3>,
     /// The shadow rays' origin: every VPL that passes the side test lies on wo's side of y.
     origin: Vec3,
@@ -330,7 +332,7 @@ struct Receiver {
 
 impl Receiver {
     #[inline]
-    fn new(v: &Vertex) -> Self {
+    fn new(v: &Vertex, split: &LobeSplit) -> Self {
         let y = &v.hit;
         let frame = Frame::from_normal(y.ns);
         Receiver {
@@ -341,10 +343,9 @@ impl Receiver {
             frame,
             wo_local: frame.to_local(v.wo),
             side: v.wo.dot(y.ng),
-            diffuse: match v.bsdf {
-                crate::material::Bsdf::Diffuse(d) => Some(d.albedo * std::f32::consts::FRAC_1_PI),
-                _ => None,
-            },
+            // (A Phong floor with a sharp lobe took the general path for every VPL: 2/3 of the
+            // contributions computed one at a time on scenes/cornell-glossy.)
+            diffuse: split.uniform_connectable(&v.bsdf),
             origin: offset_ray_origin(y.p, y.ng, v.wo),
         }
     }
@@ -1000,7 +1001,7 @@ impl InstantRadiosity {
         let mut any = false;
         for (l, (r, v)) in receivers.iter_mut().zip(vertices).enumerate() {
             if let Some(v) = v.as_ref().filter(|v| v.gathers) {
-                let receiver = Receiver::new(v);
+                let receiver = Receiver::new(v, &self.split);
                 if let Some(albedo) = receiver.diffuse.filter(|&f| contributes(f)) {
                     let y = &v.hit;
                     lanes.set(
@@ -1593,10 +1594,24 @@ mod tests {
             };
             receivers.push(vertex(hit, receivers[0].bsdf, v.ng));
         }
+        // The same receivers as Phong surfaces whose glossy lobe is a chain lobe: their
+        // connectable part is k_d/π, so they are lanes too.
+        let phong: Vec<Vertex> = receivers
+            .iter()
+            .map(|v| {
+                let crate::material::Bsdf::Diffuse(d) = v.bsdf else {
+                    panic!("Cornell box receivers are diffuse")
+                };
+                let exponent = 2.0 * DEFAULT_NEAR_SPECULAR_EXPONENT;
+                let glossy = crate::material::Glossy::new(d.albedo, Vec3::splat(0.2), exponent);
+                vertex(v.hit, crate::material::Bsdf::Glossy(glossy), v.wo)
+            })
+            .collect();
+        receivers.extend(phong);
         let (mut compared, mut contributing) = (0, 0);
         for octet in receivers.chunks(LANES) {
             let mut lanes = ReceiverLanes::default();
-            let scalar: Vec<Receiver> = octet.iter().map(Receiver::new).collect();
+            let scalar: Vec<Receiver> = octet.iter().map(|v| Receiver::new(v, &ir.split)).collect();
             for (l, (v, r)) in octet.iter().zip(&scalar).enumerate() {
                 let albedo = r.diffuse.expect("a diffuse receiver");
                 lanes.set(l, v.hit.p, v.hit.ng, v.hit.ns, r.side, r.wo_local.z, albedo);
@@ -1766,7 +1781,7 @@ mod tests {
                 // The general (non-diffuse) receiver path.
                 let receiver = Receiver {
                     diffuse: None,
-                    ..Receiver::new(&vertex(y, *bsdf, wo))
+                    ..Receiver::new(&vertex(y, *bsdf, wo), &ir.split)
                 };
                 let c = ir.unoccluded_contribution(&scene, &vpl, &receiver);
                 if let Some(c) = c {
