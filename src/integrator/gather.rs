@@ -16,6 +16,7 @@
 //! has a form that computes two VPLs' rows at once in AVX-512 (`avx512`), used where the CPU has
 //! AVX-512F and DQ.
 
+use crate::material::lobes::PhongLobe;
 use crate::material::luminance;
 #[cfg(target_arch = "x86_64")]
 mod avx2;
@@ -70,30 +71,85 @@ impl ReceiverLanes {
         self.wo_z[l] = wo_z;
         self.active[l] = LIVE;
     }
+
+    /// Lane `l`'s receiver.
+    #[inline(always)]
+    pub fn point(&self, l: usize) -> ReceiverPoint {
+        ReceiverPoint {
+            p: lane(&self.p, l),
+            ng: lane(&self.ng, l),
+            ns: lane(&self.ns, l),
+            side: self.side[l],
+            wo_z: self.wo_z[l],
+        }
+    }
 }
 
-/// c of uniform VPL `x` at one diffuse receiver y (position `p`, normals `ng` and `ns`, seen
-/// from the side `side` = ω_o · n_g, with ω_o · n_s = `wo_z`, ρ/π = `albedo`), bound `b`, and
-/// whether it exists and is worth a shadow ray (see [`super::contributes`]).
+/// Lane `l` of a vector by channel.
+#[inline(always)]
+fn lane(a: &[[f32; 8]; 3], l: usize) -> [f32; 3] {
+    [a[0][l], a[1][l], a[2][l]]
+}
+
+/// c of uniform VPL `x` at one diffuse receiver `y` (ρ/π = `albedo`), bound `b`, and
+/// whether it exists and is worth a shadow ray (see [`super::contributes`]): the
+/// [`uniform_geometry`] of the pair and the [`bounded_value`] of u ρ/π.
+/// The one definition serves the lanes and the scalar path, so both give the same bits.
+#[inline(always)]
+pub(super) fn uniform_contribution(
+    x: &UniformVpl,
+    y: &ReceiverPoint,
+    albedo: [f32; 3],
+    b: f32,
+) -> (bool, [f32; 3]) {
+    let geometry = uniform_geometry(x, y, b);
+    let (contributes, c) = bounded_value(x.radiated, albedo, geometry.g);
+    (geometry.exists & contributes, c)
+}
+
+/// A receiver y as a uniform VPL's contribution sees it.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct ReceiverPoint {
+    /// Position.
+    pub p: [f32; 3],
+    /// Geometric normal.
+    pub ng: [f32; 3],
+    /// Shading normal.
+    pub ns: [f32; 3],
+    /// ω_o · n_g: the side y is seen from.
+    pub side: f32,
+    /// ω_o · n_s.
+    pub wo_z: f32,
+}
+
+/// What uniform VPL `x` and a receiver y (as in [`uniform_contribution`]) give a contribution
+/// besides y's BSDF: whether the pair can exchange light, min{G, b}, and d = x − y.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Geometry {
+    /// y sees x from the side it is seen from, reflects toward it, and x lights y's side.
+    pub exists: bool,
+    /// min{G, b}.
+    pub g: f32,
+    /// d = x − y (not normalised), for a receiver's lobe.
+    pub d: [f32; 3],
+}
+
+/// The [`Geometry`] of uniform VPL `x` and receiver y, bound `b`.
 ///
 /// With d = x − y, a cosine is d·n / ‖d‖, so G = (|d·n_x| / ‖d‖²)(|d·n_y| / ‖d‖²): one
 /// division and no square root, and the side tests take the signs of d's dot products. ‖d‖² is
 /// held at the smallest normal float or above, so each factor stays finite (at most 1/‖d‖, or
 /// ‖d‖ / `f32::MIN_POSITIVE` below that) and a grazing cosine of exactly 0 gives G = 0, never
-/// 0 · ∞. The one definition serves the lanes
-/// and the scalar path, so both give the same bits.
+/// 0 · ∞.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub(super) fn uniform_contribution(
-    x: &UniformVpl,
-    p: [f32; 3],
-    ng: [f32; 3],
-    ns: [f32; 3],
-    side: f32,
-    wo_z: f32,
-    albedo: [f32; 3],
-    b: f32,
-) -> (bool, [f32; 3]) {
+pub(super) fn uniform_geometry(x: &UniformVpl, y: &ReceiverPoint, b: f32) -> Geometry {
+    let ReceiverPoint {
+        p,
+        ng,
+        ns,
+        side,
+        wo_z,
+    } = *y;
     let dx = x.p.x - p[0];
     let dy = x.p.y - p[1];
     let dz = x.p.z - p[2];
@@ -111,10 +167,22 @@ pub(super) fn uniform_contribution(
     let lit_side = (x.surface & arrived_side) | (!x.surface & front);
     let inv = 1.0 / d2.max(f32::MIN_POSITIVE);
     let g = ((dot_x.abs() * inv) * (dot_y.abs() * inv)).min(b);
+    Geometry {
+        exists: (d2 > 0.0) & seen_side & lit_side & reflects,
+        g,
+        d: [dx, dy, dz],
+    }
+}
+
+/// c = u f g by channel for a VPL radiating `radiated` (u), a receiver's BSDF value `f` and
+/// g = min{G, b}, and whether c is worth a shadow ray: not finite (to be counted), or positive
+/// in some channel.
+#[inline(always)]
+pub(super) fn bounded_value(radiated: Vec3, f: [f32; 3], g: f32) -> (bool, [f32; 3]) {
     let c = [
-        x.radiated.x * albedo[0] * g,
-        x.radiated.y * albedo[1] * g,
-        x.radiated.z * albedo[2] * g,
+        radiated.x * f[0] * g,
+        radiated.y * f[1] * g,
+        radiated.z * f[2] * g,
     ];
     let finite = c[0].is_finite() & c[1].is_finite() & c[2].is_finite();
     let max = if c[0] > if c[1] > c[2] { c[1] } else { c[2] } {
@@ -124,11 +192,7 @@ pub(super) fn uniform_contribution(
     } else {
         c[2]
     };
-    let contributes = !finite | (max > 0.0);
-    (
-        (d2 > 0.0) & seen_side & lit_side & reflects & contributes,
-        c,
-    )
+    (!finite | (max > 0.0), c)
 }
 
 /// [`uniform_contribution`] of `vpl` at the active lanes of `r`, bound `b`, into one row of
@@ -147,18 +211,110 @@ pub(super) fn uniform_contributions(
     // 8 passes, 96 paths: 3 488.4 M instructions against 2 661.9 M; docs/performance.md).
     let vpl = *vpl;
     for l in 0..8 {
-        let lane = |a: &[[f32; 8]; 3]| [a[0][l], a[1][l], a[2][l]];
-        let (m, c) = uniform_contribution(
-            &vpl,
-            lane(&r.p),
-            lane(&r.ng),
-            lane(&r.ns),
-            r.side[l],
-            r.wo_z[l],
-            lane(&r.albedo),
-            b,
-        );
+        let (m, c) = uniform_contribution(&vpl, &r.point(l), lane(&r.albedo, l), b);
         live[l] = r.active[l] & mask_of(m);
+        for k in 0..3 {
+            value[k][l] = c[k];
+        }
+    }
+}
+
+/// The connectable Phong lobes of a gather's glossy receivers, by lane
+/// ([`crate::material::lobes::PhongLobe`]; k_s = 0 and n = 0 at a lane without one).
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct PhongLanes {
+    /// k_s.
+    pub ks: [[f32; 8]; 3],
+    /// (n+2)/(2π).
+    pub scale: [f64; 8],
+    /// n.
+    pub exponent: [u32; 8],
+    /// ω_o in the receiver's shading frame.
+    pub wo: [[f32; 8]; 3],
+    /// The frame's tangents (its normal is the shading normal of [`ReceiverLanes`]).
+    pub s: [[f32; 8]; 3],
+    pub t: [[f32; 8]; 3],
+    /// Squarings that raise every lane's cosine to its n: the bits of the largest n.
+    pub squarings: u32,
+}
+
+impl PhongLanes {
+    /// Puts the lobe of a receiver seen along `wo` (local), frame tangents `s` and `t`, in lane
+    /// `l` (whose position, normals and ρ/π go to [`ReceiverLanes::set`]).
+    pub fn set(&mut self, l: usize, lobe: &PhongLobe, wo: Vec3, s: Vec3, t: Vec3) {
+        for (a, v) in [
+            (&mut self.ks, lobe.ks),
+            (&mut self.wo, wo),
+            (&mut self.s, s),
+            (&mut self.t, t),
+        ] {
+            a[0][l] = v.x;
+            a[1][l] = v.y;
+            a[2][l] = v.z;
+        }
+        self.scale[l] = lobe.scale;
+        self.exponent[l] = lobe.exponent;
+        self.squarings = self
+            .squarings
+            .max(u32::BITS - lobe.exponent.leading_zeros());
+    }
+}
+
+/// [`uniform_contributions`] at receivers some of which have a connectable Phong lobe
+/// (`phong`): lane l's c = u f min{G, b} with its [`uniform_geometry`] and
+///
+///   f = ρ/π + k_s · ((n+2)/(2π) · cos^n α) as f32,  cos α = R(ω_o)·d / √(|R(ω_o)|² |d|²),
+///
+/// d = x − y in y's shading frame, R(ω_o) = (−x, −y, z): the operations of
+/// [`crate::material::Glossy::eval`] for the local directions ω_o and d, in the same order, so
+/// the same bits (its reflection onto the upper side changes signs only, which no product or
+/// sum here sees); cos α ≤ 0 gives the lobe 0. A lane without a lobe gets f = ρ/π + 0, bitwise
+/// its [`uniform_contributions`] value, so a receiver's contributions do not depend on its
+/// neighbours. In stages over the lanes (geometry, cosines, the squarings, values), each a loop
+/// the AVX2 build runs 8 wide: the squarings are one loop for all lanes, as many as the largest
+/// n has bits (a bit of 0 multiplies nothing, so a lane's product is that of its own n).
+#[inline(always)]
+pub(super) fn phong_contributions(
+    vpl: &UniformVpl,
+    r: &ReceiverLanes,
+    phong: &PhongLanes,
+    b: f32,
+    live: &mut LaneMask,
+    value: &mut [[f32; 8]; 3],
+) {
+    let vpl = *vpl;
+    let (mut exists, mut g) = ([0u32; 8], [0.0f32; 8]);
+    let (mut base, mut positive) = ([0.0f64; 8], [false; 8]);
+    for l in 0..8 {
+        let geometry = uniform_geometry(&vpl, &r.point(l), b);
+        exists[l] = mask_of(geometry.exists);
+        g[l] = geometry.g;
+        // d in the shading frame (Frame::to_local's sums; its z is d·n_s).
+        let [dx, dy, dz] = geometry.d;
+        let dot = |a: &[[f32; 8]; 3]| dx * a[0][l] + dy * a[1][l] + dz * a[2][l];
+        let d = [dot(&phong.s), dot(&phong.t), dot(&r.ns)].map(f64::from);
+        let reflected = [-phong.wo[0][l], -phong.wo[1][l], phong.wo[2][l]].map(f64::from);
+        let cosine = (reflected[0] * d[0] + reflected[1] * d[1]) + reflected[2] * d[2];
+        let squares = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1]) + v[2] * v[2];
+        positive[l] = cosine > 0.0;
+        base[l] = (cosine / (squares(reflected) * squares(d)).sqrt()).min(1.0);
+    }
+    let mut power = [1.0f64; 8];
+    for i in 0..phong.squarings {
+        for l in 0..8 {
+            if (phong.exponent[l] >> i) & 1 == 1 {
+                power[l] *= base[l];
+            }
+            base[l] *= base[l];
+        }
+    }
+    for l in 0..8 {
+        let lobe = (phong.scale[l] * if positive[l] { power[l] } else { 0.0 }) as f32;
+        let f = [0, 1, 2].map(|k| r.albedo[k][l] + phong.ks[k][l] * lobe);
+        let (contributes, c) = bounded_value(vpl.radiated, f, g[l]);
+        // (f itself worth something, as the general path asks before it multiplies.)
+        let f_contributes = mask_of(super::contributes(Vec3::from_array(f)));
+        live[l] = r.active[l] & exists[l] & f_contributes & mask_of(contributes);
         for k in 0..3 {
             value[k][l] = c[k];
         }

@@ -94,8 +94,9 @@
 //! A render bounded by time alone takes passes of S = 1 (so N = 48 or 24, N_e = 2) (`crate::render::ir_settings`).
 
 use super::gather::{
-    row_luminance, set_bits, uniform_contribution, uniform_row, uniform_row_pairs, Avx2, Avx512,
-    ContributionTable, ReceiverLanes, LIVE,
+    phong_contributions, row_luminance, set_bits, uniform_contribution, uniform_row,
+    uniform_row_pairs, Avx2, Avx512, ContributionTable, PhongLanes, ReceiverLanes, ReceiverPoint,
+    LIVE,
 };
 use super::residual_reach::ResidualReach;
 use super::{contributes, IrSettings, RayCounts};
@@ -326,6 +327,9 @@ struct Receiver {
     /// receiver, k_d/π of a Phong one whose glossy lobe is a chain lobe): such a receiver needs
     /// no frame change, and its contributions from uniform VPLs are the lanes'.
     diffuse: Option<Vec3>,
+    /// Else the connectable Phong lobe, where the gather computes it in lanes
+    /// ([`LobeSplit::connectable_phong`]).
+    phong: Option<crate::material::lobes::PhongLobe>,
     /// The shadow rays' origin: every VPL that passes the side test lies on wo's side of y.
     origin: Vec3,
 }
@@ -346,7 +350,40 @@ impl Receiver {
             // (A Phong floor with a sharp lobe took the general path for every VPL: 2/3 of the
             // contributions computed one at a time on scenes/cornell-glossy.)
             diffuse: split.uniform_connectable(&v.bsdf),
+            phong: split.connectable_phong(&v.bsdf),
             origin: offset_ray_origin(y.p, y.ng, v.wo),
+        }
+    }
+}
+
+impl Receiver {
+    /// The receiver as a uniform VPL's contribution sees it.
+    #[inline]
+    fn point(&self) -> ReceiverPoint {
+        ReceiverPoint {
+            p: self.p.to_array(),
+            ng: self.ng.to_array(),
+            ns: self.ns.to_array(),
+            side: self.side,
+            wo_z: self.wo_local.z,
+        }
+    }
+
+    /// Puts this receiver in lane `l` of a gather where its contributions from uniform VPLs
+    /// are the lanes' (a diffuse one whose ρ/π contributes, or one with a connectable Phong
+    /// lobe, whose lobe goes to `phong`); else leaves the lane inactive, to be computed one at a
+    /// time.
+    #[inline]
+    fn set_lane(&self, l: usize, lanes: &mut ReceiverLanes, phong: &mut Option<PhongLanes>) {
+        let (wo_z, side) = (self.wo_local.z, self.side);
+        if let Some(albedo) = self.diffuse.filter(|&f| contributes(f)) {
+            lanes.set(l, self.p, self.ng, self.ns, side, wo_z, albedo);
+        } else if let Some(lobe) = self.phong {
+            lanes.set(l, self.p, self.ng, self.ns, side, wo_z, lobe.kd_pi);
+            let f = &self.frame;
+            phong
+                .get_or_insert_with(PhongLanes::default)
+                .set(l, &lobe, self.wo_local, f.s, f.t);
         }
     }
 }
@@ -998,22 +1035,13 @@ impl InstantRadiosity {
         let mut receivers: [Option<Receiver>; LANES] = [None; LANES];
         // Diffuse receivers, whose uniform-VPL contributions are computed lane-parallel.
         let mut lanes = ReceiverLanes::default();
+        // And the Phong lobes of glossy receivers, where there are any.
+        let mut phong: Option<PhongLanes> = None;
         let mut any = false;
         for (l, (r, v)) in receivers.iter_mut().zip(vertices).enumerate() {
             if let Some(v) = v.as_ref().filter(|v| v.gathers) {
                 let receiver = Receiver::new(v, &self.split);
-                if let Some(albedo) = receiver.diffuse.filter(|&f| contributes(f)) {
-                    let y = &v.hit;
-                    lanes.set(
-                        l,
-                        y.p,
-                        y.ng,
-                        y.ns,
-                        receiver.side,
-                        receiver.wo_local.z,
-                        albedo,
-                    );
-                }
+                receiver.set_lane(l, &mut lanes, &mut phong);
                 *r = Some(receiver);
                 any = true;
             }
@@ -1041,7 +1069,7 @@ impl InstantRadiosity {
         let cpu = Avx2::detect();
         // Uniform VPLs' rows two at a time in 16 lanes where the CPU has AVX-512 and no
         // receiver is computed one at a time (bitwise the same rows).
-        let pairs = Avx512::detect().filter(|_| scalar == 0);
+        let pairs = Avx512::detect().filter(|_| scalar == 0 && phong.is_none());
         let (live_rows, value_rows, y_rows) = table.row_slices(vpls.len());
         let mut j = 0;
         while j < vpls.len() {
@@ -1068,7 +1096,13 @@ impl InstantRadiosity {
             j += 1;
             let one_by_one = match uniform.get(j - 1).and_then(Option::as_ref) {
                 Some(u) => {
-                    uniform_row(cpu, u, &lanes, self.bound, live, value, y);
+                    match &phong {
+                        Some(phong) => {
+                            phong_contributions(u, &lanes, phong, self.bound, live, value);
+                            *y = row_luminance(live, value);
+                        }
+                        None => uniform_row(cpu, u, &lanes, self.bound, live, value, y),
+                    }
                     scalar
                 }
                 None => {
@@ -1142,16 +1176,8 @@ impl InstantRadiosity {
         // need no uniform view.)
         if let Some(albedo) = y.diffuse {
             if let Some(u) = UniformVpl::of(vpl) {
-                let (exists, c) = uniform_contribution(
-                    &u,
-                    y.p.to_array(),
-                    y.ng.to_array(),
-                    y.ns.to_array(),
-                    y.side,
-                    y.wo_local.z,
-                    albedo.to_array(),
-                    self.bound,
-                );
+                let (exists, c) =
+                    uniform_contribution(&u, &y.point(), albedo.to_array(), self.bound);
                 return exists.then(|| Vec3::from_array(c));
             }
         }
@@ -1256,7 +1282,9 @@ fn vertex_samples(
 
 #[cfg(test)]
 mod tests {
-    use super::super::gather::{lane_mask, mask_of, uniform_contributions};
+    use super::super::gather::{
+        bounded_value, lane_mask, mask_of, uniform_contributions, uniform_geometry,
+    };
     use super::*;
 
     #[test]
@@ -1562,11 +1590,10 @@ mod tests {
         assert!(smallest >= 0.0, "an estimate of {smallest}");
     }
 
-    #[test]
-    fn lane_parallel_contributions_are_bitwise_the_scalar_ones() {
-        // Receivers: camera hits of an 8×8 film (diffuse walls, blocks and the light), plus
-        // the VPL positions themselves (distance 0, and VPLs on the receiver's own wall: G = 0);
-        // VPLs: four passes' worth, emitter and surface ones.
+    /// Receivers: camera hits of an 8×8 film of the Cornell box (diffuse walls, blocks and the
+    /// light), plus the VPL positions themselves (distance 0, and VPLs on the receiver's own
+    /// wall: G = 0); VPLs: four passes' worth, emitter and surface ones.
+    fn cornell_pairs() -> (Scene, InstantRadiosity, Vec<Vpl>, Vec<Vertex>) {
         let (scene, ir) = cornell(Bounding::Compensated, None);
         let sampler = Sampler::new(crate::sampling::SamplerKind::Sobol, 7, (8, 8));
         let camera = Camera::new(scene.camera(), 8, 8).unwrap();
@@ -1594,19 +1621,107 @@ mod tests {
             };
             receivers.push(vertex(hit, receivers[0].bsdf, v.ng));
         }
-        // The same receivers as Phong surfaces whose glossy lobe is a chain lobe: their
-        // connectable part is k_d/π, so they are lanes too.
-        let phong: Vec<Vertex> = receivers
+        (scene, ir, vpls, receivers)
+    }
+
+    /// That `a`, a contribution of `vpl` at `r` by the general path, is `b` up to the rounding
+    /// of the two forms of G, and `extra` more (relative). The forms round differently: each
+    /// cosine's dot product has an absolute error of a few ε (|d| |n| = 1 after normalising),
+    /// so a relative error of a few ε / |cos| at grazing angles.
+    fn assert_near_general_path(a: Vec3, b: Vec3, vpl: &Vpl, r: &Receiver, extra: f32) {
+        let w = (vpl.p - r.p).as_dvec3().normalize();
+        let cos_x = w.dot(vpl.frame.n.as_dvec3()).abs() as f32;
+        let cos_y = w.dot(r.ns.as_dvec3()).abs() as f32;
+        let relative = 8.0 * f32::EPSILON * (2.0 + 1.0 / cos_x + 1.0 / cos_y) + extra;
+        assert!(
+            (a - b).abs().max_element() <= relative * b.max_element(),
+            "{a} against {b}: VPL at {}, receiver at {}",
+            vpl.p,
+            r.p
+        );
+    }
+
+    /// `receivers` as Phong surfaces: k_d their albedo, k_s 0.2, Phong exponent `exponent`.
+    fn phong_copies(receivers: &[Vertex], exponent: f32) -> Vec<Vertex> {
+        receivers
             .iter()
             .map(|v| {
                 let crate::material::Bsdf::Diffuse(d) = v.bsdf else {
                     panic!("Cornell box receivers are diffuse")
                 };
-                let exponent = 2.0 * DEFAULT_NEAR_SPECULAR_EXPONENT;
                 let glossy = crate::material::Glossy::new(d.albedo, Vec3::splat(0.2), exponent);
                 vertex(v.hit, crate::material::Bsdf::Glossy(glossy), v.wo)
             })
+            .collect()
+    }
+
+    #[test]
+    fn phong_lanes_are_the_glossy_bsdf() {
+        // The Cornell box's receivers, two of every three as Phong surfaces with a connectable
+        // lobe (exponents 20 and 7, so octets mix them with diffuse lanes): each Phong lane's
+        // contribution is bitwise what `Glossy::eval` gives at the lane's local directions
+        // with the pair's uniform geometry, each diffuse lane's bitwise its
+        // `uniform_contributions` value, and both agree with the general path up to rounding.
+        let (scene, ir, vpls, receivers) = cornell_pairs();
+        let (phong20, phong7) = (
+            phong_copies(&receivers, 20.0),
+            phong_copies(&receivers, 7.0),
+        );
+        let mixed: Vec<Vertex> = (0..receivers.len())
+            .map(|i| [receivers[i], phong20[i], phong7[i]][i % 3])
             .collect();
+        let bits = |c: Option<Vec3>| c.map(|c| c.to_array().map(f32::to_bits));
+        let lane = |v: &[[f32; LANES]; 3], l: usize| Vec3::new(v[0][l], v[1][l], v[2][l]);
+        let (mut compared, mut glossy_contributing) = (0, 0);
+        for octet in mixed.chunks(LANES) {
+            let scalar: Vec<Receiver> = octet.iter().map(|v| Receiver::new(v, &ir.split)).collect();
+            let (mut lanes, mut phong) = (ReceiverLanes::default(), None);
+            for (l, r) in scalar.iter().enumerate() {
+                r.set_lane(l, &mut lanes, &mut phong);
+            }
+            let phong = phong.expect("Phong receivers in every octet");
+            for vpl in &vpls {
+                let u = UniformVpl::of(vpl).unwrap();
+                let (mut live, mut value) = ([0; LANES], [[f32::NAN; LANES]; 3]);
+                phong_contributions(&u, &lanes, &phong, ir.bound(), &mut live, &mut value);
+                let (mut live_d, mut value_d) = ([0; LANES], [[f32::NAN; LANES]; 3]);
+                uniform_contributions(&u, &lanes, ir.bound(), &mut live_d, &mut value_d);
+                for (l, (v, r)) in octet.iter().zip(&scalar).enumerate() {
+                    let got = (live[l] != 0).then(|| lane(&value, l));
+                    let crate::material::Bsdf::Glossy(glossy) = v.bsdf else {
+                        let want = (live_d[l] != 0).then(|| lane(&value_d, l));
+                        assert_eq!(bits(got), bits(want), "diffuse lane {l}, VPL at {}", vpl.p);
+                        continue;
+                    };
+                    let geometry = uniform_geometry(&u, &r.point(), ir.bound());
+                    let f = glossy.eval(r.wo_local, r.frame.to_local(geometry.d.into()));
+                    let (worth, c) = bounded_value(u.radiated, f.to_array(), geometry.g);
+                    let want = (geometry.exists && contributes(f) && worth).then(|| c.into());
+                    assert_eq!(bits(got), bits(want), "Phong lane {l}, VPL at {}", vpl.p);
+                    let general = ir.unoccluded_contribution(&scene, vpl, r);
+                    assert_eq!(general.is_some(), want.is_some(), "VPL at {}", vpl.p);
+                    if let (Some(a), Some(b)) = (general, want) {
+                        // And the cosine's relative error of a few ε raised to the power n.
+                        let lobe = 16.0 * glossy.exponent * f32::EPSILON;
+                        assert_near_general_path(a, b, vpl, r, lobe);
+                        glossy_contributing += 1;
+                    }
+                    compared += 1;
+                }
+            }
+        }
+        assert!(
+            compared > 10_000 && glossy_contributing > 1000,
+            "{compared} Phong pairs, {glossy_contributing} contributing"
+        );
+    }
+
+    #[test]
+    fn lane_parallel_contributions_are_bitwise_the_scalar_ones() {
+        let (scene, ir, vpls, mut receivers) = cornell_pairs();
+        // The same receivers as Phong surfaces whose glossy lobe is a chain lobe: their
+        // connectable part is k_d/π, so they are lanes too.
+        let phong = phong_copies(&receivers, 2.0 * DEFAULT_NEAR_SPECULAR_EXPONENT);
         receivers.extend(phong);
         let (mut compared, mut contributing) = (0, 0);
         for octet in receivers.chunks(LANES) {
@@ -1644,19 +1759,7 @@ mod tests {
                     assert_eq!(slow.is_some(), expected.is_some());
                     assert_eq!(slowest.is_some(), expected.is_some());
                     if let (Some(a), Some(b)) = (slowest, expected) {
-                        // The two forms of G round differently: each cosine's dot product has
-                        // an absolute error of a few ε (|d| |n| = 1 after normalising), so a
-                        // relative error of a few ε / |cos| at grazing angles.
-                        let w = (vpl.p - r.p).as_dvec3().normalize();
-                        let cos_x = w.dot(vpl.frame.n.as_dvec3()).abs() as f32;
-                        let cos_y = w.dot(r.ns.as_dvec3()).abs() as f32;
-                        let relative = 8.0 * f32::EPSILON * (2.0 + 1.0 / cos_x + 1.0 / cos_y);
-                        assert!(
-                            (a - b).abs().max_element() <= relative * b.max_element(),
-                            "{a} against {b}: VPL at {}, receiver at {}",
-                            vpl.p,
-                            r.p
-                        );
+                        assert_near_general_path(a, b, vpl, r, 0.0);
                     }
                     compared += 1;
                     contributing += expected.is_some() as u32;

@@ -80,9 +80,21 @@ impl Glossy {
         let Some((wo, wi)) = reflection_configuration(wo, wi) else {
             return Vec3::ZERO;
         };
-        let n = self.exponent as f64;
-        let lobe = (n + 2.0) / (2.0 * std::f64::consts::PI) * self.phong_cosine_power(wo, wi);
+        let lobe = self.lobe_scale() * self.phong_cosine_power(wo, wi);
         self.kd * FRAC_1_PI + self.ks * lobe as f32
+    }
+
+    /// (n+2)/(2π), the lobe's normalisation in [`Glossy::eval`], in f64.
+    #[inline]
+    pub(crate) fn lobe_scale(&self) -> f64 {
+        (self.exponent as f64 + 2.0) / (2.0 * std::f64::consts::PI)
+    }
+
+    /// n as an integer where [`Glossy::eval`] raises cos α to it by squarings (see [`power`]):
+    /// the form whose lanes the gather computes side by side.
+    #[inline]
+    pub(crate) fn integer_exponent(&self) -> Option<u32> {
+        squared(self.exponent)
     }
 
     /// Mixture density `P_d·cos θi/π + (1 − P_d)·(n+1)/(2π)·cos^n α` on the side of `wo`, 0
@@ -155,10 +167,10 @@ const SQUARING_EXPONENTS: f32 = (1 << 20) as f32;
 /// about 2n·2⁻⁵³: 2e-12 at n = 1e4, far below f32's 6e-8 (the test below compares with `powf`).
 #[inline]
 fn power(x: f64, n: f32) -> f64 {
-    if !(n.fract() == 0.0 && n <= SQUARING_EXPONENTS) {
+    let Some(mut bits) = squared(n) else {
         return x.powf(n as f64);
-    }
-    let (mut base, mut bits, mut product) = (x, n as u32, 1.0f64);
+    };
+    let (mut base, mut product) = (x, 1.0f64);
     while bits != 0 {
         if bits & 1 == 1 {
             product *= base;
@@ -167,6 +179,12 @@ fn power(x: f64, n: f32) -> f64 {
         bits >>= 1;
     }
     product
+}
+
+/// n as an integer where [`power`] squares (an integer up to [`SQUARING_EXPONENTS`]).
+#[inline]
+fn squared(n: f32) -> Option<u32> {
+    (n.fract() == 0.0 && n <= SQUARING_EXPONENTS).then_some(n as u32)
 }
 
 #[cfg(test)]

@@ -106,6 +106,22 @@ impl LobeSplit {
         }
     }
 
+    /// The connectable part f_c = ρ/π + k_s (n+2)/(2π) cos^n α of a Phong `bsdf` whose glossy
+    /// lobe is connectable, in the terms [`super::Glossy::eval`] computes it with, where n is an
+    /// integer it raises cos α to by squarings: the form the gather computes for 8 receivers at
+    /// once. `None` for any other BSDF (or exponent).
+    pub fn connectable_phong(&self, bsdf: &Bsdf) -> Option<PhongLobe> {
+        match bsdf {
+            Bsdf::Glossy(g) if !self.phong_is_chain(bsdf) => Some(PhongLobe {
+                kd_pi: g.kd * FRAC_1_PI,
+                ks: g.ks,
+                scale: g.lobe_scale(),
+                exponent: g.integer_exponent()?,
+            }),
+            _ => None,
+        }
+    }
+
     /// Solid-angle density with which [`LobeSplit::sample`] returns `wi` from a connectable lobe,
     /// lobe selection included.
     pub fn pdf_connectable(&self, bsdf: &Bsdf, wo: Vec3, wi: Vec3) -> f32 {
@@ -171,6 +187,20 @@ impl LobeSplit {
             chain,
         })
     }
+}
+
+/// A connectable Phong lobe as [`LobeSplit::connectable_phong`] gives it:
+/// f_c = `kd_pi` + `ks` · (`scale` · cos^`exponent` α) as f32.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PhongLobe {
+    /// ρ/π = k_d/π.
+    pub kd_pi: Vec3,
+    /// k_s.
+    pub ks: Vec3,
+    /// (n+2)/(2π).
+    pub scale: f64,
+    /// n.
+    pub exponent: u32,
 }
 
 #[cfg(test)]
