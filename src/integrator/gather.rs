@@ -260,65 +260,160 @@ impl PhongLanes {
     }
 }
 
-/// [`uniform_contributions`] at receivers some of which have a connectable Phong lobe
-/// (`phong`): lane l's c = u f min{G, b} with its [`uniform_geometry`] and
+/// A surface VPL on a connectable Phong lobe ([`PhongLobe`]), as its rows are computed in
+/// lanes: toward a receiver y it radiates α Φ ⊙ f_c(ω_o, ω_in), ω_o the direction from x to y.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct PhongVpl {
+    /// Position, normals and the side its light arrived on (`radiated` unused).
+    pub at: UniformVpl,
+    /// α Φ.
+    pub flux: Vec3,
+    pub lobe: PhongLobe,
+    /// Its frame's tangents (the normal is `at.n`).
+    pub s: Vec3,
+    pub t: Vec3,
+    /// ω_in in that frame.
+    pub wi: Vec3,
+}
+
+/// The VPL of a row of [`lobe_contributions`].
+#[derive(Clone, Copy, Debug)]
+pub(super) enum LobeSource<'a> {
+    /// One that radiates uniformly.
+    Uniform(&'a UniformVpl),
+    /// One on a connectable Phong lobe.
+    Phong(&'a PhongVpl),
+}
+
+/// The contributions of a VPL at receivers where either end may have a connectable Phong lobe:
+/// lane l's c = u_l f_l min{G, b} with the pair's [`uniform_geometry`] (of the uniform VPL, or
+/// of `at` for a Phong VPL), and
 ///
-///   f = ρ/π + k_s · ((n+2)/(2π) · cos^n α) as f32,  cos α = R(ω_o)·d / √(|R(ω_o)|² |d|²),
+///   f = ρ/π + k_s · ((n+2)/(2π) · cos^n α) as f32,  cos α = R(ω_o)·ω_i / √(|R(ω_o)|² |ω_i|²),
 ///
-/// d = x − y in y's shading frame, R(ω_o) = (−x, −y, z): the operations of
-/// [`crate::material::Glossy::eval`] for the local directions ω_o and d, in the same order, so
-/// the same bits (its reflection onto the upper side changes signs only, which no product or
-/// sum here sees); cos α ≤ 0 gives the lobe 0. A lane without a lobe gets f = ρ/π + 0, bitwise
-/// its [`uniform_contributions`] value, so a receiver's contributions do not depend on its
-/// neighbours. In stages over the lanes (geometry, cosines, the squarings, values), each a loop
-/// the AVX2 build runs 8 wide: the squarings are one loop for all lanes, as many as the largest
-/// n has bits (a bit of 0 multiplies nothing, so a lane's product is that of its own n).
+/// at a receiver with a lobe in `phong` (ω_o its own, ω_i = d = x − y, both in its shading
+/// frame), else f = ρ/π; and u = α Φ ⊙ f_c(ω_o = −d, ω_in) in x's frame for a Phong VPL, else
+/// the uniform VPL's `radiated`. Each lobe takes the operations of [`crate::material::Glossy::eval`]
+/// for its local directions, in the same order, so the same bits (its reflection onto the upper
+/// side changes signs only, which no product or sum here sees; cos α ≤ 0 gives the lobe 0). A
+/// diffuse lane's f is ρ/π + 0 where other lanes have lobes: bitwise its
+/// [`uniform_contributions`] value, so a receiver's contributions do not depend on its
+/// neighbours. In stages over the lanes (geometry, cosines, squarings, values), each a loop the
+/// AVX2 build runs 8 wide; the squarings are one loop for all lanes, as many as the largest n
+/// has bits (a bit of 0 multiplies nothing, so a lane's product is that of its own n).
 #[inline(always)]
-pub(super) fn phong_contributions(
-    vpl: &UniformVpl,
+pub(super) fn lobe_contributions(
+    vpl: LobeSource<'_>,
     r: &ReceiverLanes,
-    phong: &PhongLanes,
+    phong: Option<&PhongLanes>,
     b: f32,
     live: &mut LaneMask,
     value: &mut [[f32; 8]; 3],
 ) {
-    let vpl = *vpl;
-    let (mut exists, mut g) = ([0u32; 8], [0.0f32; 8]);
-    let (mut base, mut positive) = ([0.0f64; 8], [false; 8]);
+    let (x, source) = match vpl {
+        LobeSource::Uniform(u) => (*u, None),
+        LobeSource::Phong(p) => (p.at, Some(p)),
+    };
+    let (mut exists, mut g, mut d) = ([0u32; 8], [0.0f32; 8], [[0.0f32; 3]; 8]);
     for l in 0..8 {
-        let geometry = uniform_geometry(&vpl, &r.point(l), b);
+        let geometry = uniform_geometry(&x, &r.point(l), b);
         exists[l] = mask_of(geometry.exists);
         g[l] = geometry.g;
-        // d in the shading frame (Frame::to_local's sums; its z is d·n_s).
-        let [dx, dy, dz] = geometry.d;
-        let dot = |a: &[[f32; 8]; 3]| dx * a[0][l] + dy * a[1][l] + dz * a[2][l];
-        let d = [dot(&phong.s), dot(&phong.t), dot(&r.ns)].map(f64::from);
-        let reflected = [-phong.wo[0][l], -phong.wo[1][l], phong.wo[2][l]].map(f64::from);
-        let cosine = (reflected[0] * d[0] + reflected[1] * d[1]) + reflected[2] * d[2];
-        let squares = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1]) + v[2] * v[2];
-        positive[l] = cosine > 0.0;
-        base[l] = (cosine / (squares(reflected) * squares(d)).sqrt()).min(1.0);
+        d[l] = geometry.d;
     }
-    let mut power = [1.0f64; 8];
-    for i in 0..phong.squarings {
+    // f at the receivers.
+    let mut f: [[f32; 3]; 8] = std::array::from_fn(|l| lane(&r.albedo, l));
+    if let Some(phong) = phong {
+        let (mut cosine, mut positive) = ([0.0f64; 8], [false; 8]);
         for l in 0..8 {
-            if (phong.exponent[l] >> i) & 1 == 1 {
+            let [dx, dy, dz] = d[l];
+            // d in the shading frame (Frame::to_local's sums; its z is d·n_s).
+            let local = |a: &[[f32; 8]; 3]| dx * a[0][l] + dy * a[1][l] + dz * a[2][l];
+            let d_local = [local(&phong.s), local(&phong.t), local(&r.ns)];
+            (cosine[l], positive[l]) = phong_cosine(lane(&phong.wo, l), d_local);
+        }
+        let power = phong_powers(cosine, positive, &phong.exponent, phong.squarings);
+        for l in 0..8 {
+            let ks = lane(&phong.ks, l);
+            f[l] = phong_value(f[l], ks, phong.scale[l], power[l]);
+        }
+    }
+    // u at the VPL.
+    let mut radiated = [x.radiated; 8];
+    if let Some(source) = source {
+        let (mut cosine, mut positive) = ([0.0f64; 8], [false; 8]);
+        let (s, t, n, wi) = (source.s, source.t, x.n, source.wi.to_array());
+        for l in 0..8 {
+            // −d in x's frame.
+            let [dx, dy, dz] = d[l].map(|v| -v);
+            let local = |a: Vec3| dx * a.x + dy * a.y + dz * a.z;
+            (cosine[l], positive[l]) = phong_cosine([local(s), local(t), local(n)], wi);
+        }
+        let lobe = &source.lobe;
+        let exponent = [lobe.exponent; 8];
+        let squarings = u32::BITS - lobe.exponent.leading_zeros();
+        let power = phong_powers(cosine, positive, &exponent, squarings);
+        for l in 0..8 {
+            let f_x = phong_value(
+                lobe.kd_pi.to_array(),
+                lobe.ks.to_array(),
+                lobe.scale,
+                power[l],
+            );
+            radiated[l] = source.flux * Vec3::from_array(f_x);
+        }
+    }
+    for l in 0..8 {
+        let (contributes, c) = bounded_value(radiated[l], f[l], g[l]);
+        // (u and f each worth something, as the general path asks before it multiplies.)
+        let ends = super::contributes(radiated[l]) & super::contributes(Vec3::from_array(f[l]));
+        live[l] = r.active[l] & exists[l] & mask_of(ends & contributes);
+        for k in 0..3 {
+            value[k][l] = c[k];
+        }
+    }
+}
+
+/// cos α = R(ω_o)·ω_i / √(|R(ω_o)|² |ω_i|²), R(ω_o) = (−x, −y, z), in f64, and whether
+/// R(ω_o)·ω_i > 0: the cosine of [`crate::material::Glossy`]'s lobe, in its operations.
+#[inline(always)]
+fn phong_cosine(wo: [f32; 3], wi: [f32; 3]) -> (f64, bool) {
+    let reflected = [-wo[0], -wo[1], wo[2]].map(f64::from);
+    let wi = wi.map(f64::from);
+    let dot = (reflected[0] * wi[0] + reflected[1] * wi[1]) + reflected[2] * wi[2];
+    let squares = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1]) + v[2] * v[2];
+    let cosine = (dot / (squares(reflected) * squares(wi)).sqrt()).min(1.0);
+    (cosine, dot > 0.0)
+}
+
+/// cos^n α of each lane (`exponent[l]` = n), 0 where the cosine is not positive: `squarings`
+/// rounds of squaring every lane's base, a lane's product taking the base where its n has the
+/// round's bit (the products of [`crate::material::Glossy`]'s squarings, in their order).
+#[inline(always)]
+fn phong_powers(
+    mut base: [f64; 8],
+    positive: [bool; 8],
+    exponent: &[u32; 8],
+    squarings: u32,
+) -> [f64; 8] {
+    let mut power = [1.0f64; 8];
+    for i in 0..squarings {
+        for l in 0..8 {
+            if (exponent[l] >> i) & 1 == 1 {
                 power[l] *= base[l];
             }
             base[l] *= base[l];
         }
     }
-    for l in 0..8 {
-        let lobe = (phong.scale[l] * if positive[l] { power[l] } else { 0.0 }) as f32;
-        let f = [0, 1, 2].map(|k| r.albedo[k][l] + phong.ks[k][l] * lobe);
-        let (contributes, c) = bounded_value(vpl.radiated, f, g[l]);
-        // (f itself worth something, as the general path asks before it multiplies.)
-        let f_contributes = mask_of(super::contributes(Vec3::from_array(f)));
-        live[l] = r.active[l] & exists[l] & f_contributes & mask_of(contributes);
-        for k in 0..3 {
-            value[k][l] = c[k];
-        }
-    }
+    std::array::from_fn(|l| if positive[l] { power[l] } else { 0.0 })
+}
+
+/// ρ/π + k_s · ((n+2)/(2π) · cos^n α) as f32, by channel, as [`crate::material::Glossy::eval`]
+/// forms it.
+#[inline(always)]
+fn phong_value(kd_pi: [f32; 3], ks: [f32; 3], scale: f64, power: f64) -> [f32; 3] {
+    let lobe = (scale * power) as f32;
+    [0, 1, 2].map(|k| kd_pi[k] + ks[k] * lobe)
 }
 
 /// That the CPU runs AVX2 ([`crate::simd::avx2_fma`]): asked once per gather, not once per

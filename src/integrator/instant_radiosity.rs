@@ -94,9 +94,9 @@
 //! A render bounded by time alone takes passes of S = 1 (so N = 48 or 24, N_e = 2) (`crate::render::ir_settings`).
 
 use super::gather::{
-    phong_contributions, row_luminance, set_bits, uniform_contribution, uniform_row,
-    uniform_row_pairs, Avx2, Avx512, ContributionTable, PhongLanes, ReceiverLanes, ReceiverPoint,
-    LIVE,
+    lobe_contributions, row_luminance, set_bits, uniform_contribution, uniform_row,
+    uniform_row_pairs, Avx2, Avx512, ContributionTable, LobeSource, PhongLanes, PhongVpl,
+    ReceiverLanes, ReceiverPoint, LIVE,
 };
 use super::residual_reach::ResidualReach;
 use super::{contributes, IrSettings, RayCounts};
@@ -1098,17 +1098,40 @@ impl InstantRadiosity {
                 Some(u) => {
                     match &phong {
                         Some(phong) => {
-                            phong_contributions(u, &lanes, phong, self.bound, live, value);
+                            lobe_contributions(
+                                LobeSource::Uniform(u),
+                                &lanes,
+                                Some(phong),
+                                self.bound,
+                                live,
+                                value,
+                            );
                             *y = row_luminance(live, value);
                         }
                         None => uniform_row(cpu, u, &lanes, self.bound, live, value, y),
                     }
                     scalar
                 }
-                None => {
-                    *live = [0; LANES];
-                    every
-                }
+                None => match self.phong_vpl(vpl) {
+                    // A VPL on a Phong lobe: its row in lanes too, but for the receivers that
+                    // are not lanes.
+                    Some(source) => {
+                        lobe_contributions(
+                            LobeSource::Phong(&source),
+                            &lanes,
+                            phong.as_ref(),
+                            self.bound,
+                            live,
+                            value,
+                        );
+                        *y = row_luminance(live, value);
+                        scalar
+                    }
+                    None => {
+                        *live = [0; LANES];
+                        every
+                    }
+                },
             };
             // Nothing computed one at a time: `uniform_row` wrote the row's luminance. (A VPL
             // without a uniform view never stops here: `every` has a bit, `any` above.)
@@ -1150,6 +1173,32 @@ impl InstantRadiosity {
             *s *= scale;
         }
         sums
+    }
+
+    /// `vpl` in the form whose rows the gather computes in lanes, where it is a surface VPL on a
+    /// connectable Phong lobe ([`LobeSplit::connectable_phong`]).
+    #[inline]
+    fn phong_vpl(&self, vpl: &Vpl) -> Option<PhongVpl> {
+        let VplKind::Surface { bsdf, wi } = vpl.kind else {
+            return None;
+        };
+        let lobe = self.split.connectable_phong(&bsdf)?;
+        let f = &vpl.frame;
+        Some(PhongVpl {
+            at: UniformVpl {
+                p: vpl.p,
+                n: f.n,
+                ng: vpl.ng,
+                radiated: Vec3::ZERO,
+                arrived: (wi.dot(vpl.ng), wi.dot(f.n)),
+                surface: true,
+            },
+            flux: vpl.flux,
+            lobe,
+            s: f.s,
+            t: f.t,
+            wi: f.to_local(wi),
+        })
     }
 
     /// min{G, b} for a bounded VPL contribution, with the bound asserted in debug builds. G is
@@ -1658,10 +1707,11 @@ mod tests {
     #[test]
     fn phong_lanes_are_the_glossy_bsdf() {
         // The Cornell box's receivers, two of every three as Phong surfaces with a connectable
-        // lobe (exponents 20 and 7, so octets mix them with diffuse lanes): each Phong lane's
-        // contribution is bitwise what `Glossy::eval` gives at the lane's local directions
-        // with the pair's uniform geometry, each diffuse lane's bitwise its
-        // `uniform_contributions` value, and both agree with the general path up to rounding.
+        // lobe (exponents 20 and 7, so octets mix them with diffuse lanes), and its VPLs, then
+        // its surface VPLs as Phong ones (exponent 12): each lane's contribution is bitwise what
+        // `Glossy::eval` gives at both ends' local directions with the pair's uniform geometry
+        // (a diffuse receiver's, from a uniform VPL, bitwise its `uniform_contributions` value),
+        // and agrees with the general path up to rounding.
         let (scene, ir, vpls, receivers) = cornell_pairs();
         let (phong20, phong7) = (
             phong_copies(&receivers, 20.0),
@@ -1670,9 +1720,24 @@ mod tests {
         let mixed: Vec<Vertex> = (0..receivers.len())
             .map(|i| [receivers[i], phong20[i], phong7[i]][i % 3])
             .collect();
+        let vpl_lobe = crate::material::Glossy::new(Vec3::splat(0.5), Vec3::splat(0.3), 12.0);
+        let phong_vpls: Vec<Vpl> = vpls
+            .iter()
+            .filter_map(|v| match v.kind {
+                VplKind::Surface { wi, .. } => Some(Vpl {
+                    kind: VplKind::Surface {
+                        bsdf: crate::material::Bsdf::Glossy(vpl_lobe),
+                        wi,
+                    },
+                    uniform: None,
+                    ..*v
+                }),
+                VplKind::Emitter { .. } => None,
+            })
+            .collect();
         let bits = |c: Option<Vec3>| c.map(|c| c.to_array().map(f32::to_bits));
         let lane = |v: &[[f32; LANES]; 3], l: usize| Vec3::new(v[0][l], v[1][l], v[2][l]);
-        let (mut compared, mut glossy_contributing) = (0, 0);
+        let (mut compared, mut contributing) = ([0; 2], [0; 2]);
         for octet in mixed.chunks(LANES) {
             let scalar: Vec<Receiver> = octet.iter().map(|v| Receiver::new(v, &ir.split)).collect();
             let (mut lanes, mut phong) = (ReceiverLanes::default(), None);
@@ -1680,39 +1745,67 @@ mod tests {
                 r.set_lane(l, &mut lanes, &mut phong);
             }
             let phong = phong.expect("Phong receivers in every octet");
-            for vpl in &vpls {
-                let u = UniformVpl::of(vpl).unwrap();
+            for vpl in vpls.iter().chain(&phong_vpls) {
+                let (uniform, source) = (UniformVpl::of(vpl), ir.phong_vpl(vpl));
+                let (x, row) = match (&uniform, &source) {
+                    (Some(u), _) => (*u, LobeSource::Uniform(u)),
+                    (None, Some(p)) => (p.at, LobeSource::Phong(p)),
+                    (None, None) => panic!("a VPL the lanes cannot take"),
+                };
                 let (mut live, mut value) = ([0; LANES], [[f32::NAN; LANES]; 3]);
-                phong_contributions(&u, &lanes, &phong, ir.bound(), &mut live, &mut value);
+                lobe_contributions(row, &lanes, Some(&phong), ir.bound(), &mut live, &mut value);
                 let (mut live_d, mut value_d) = ([0; LANES], [[f32::NAN; LANES]; 3]);
-                uniform_contributions(&u, &lanes, ir.bound(), &mut live_d, &mut value_d);
+                uniform_contributions(&x, &lanes, ir.bound(), &mut live_d, &mut value_d);
                 for (l, (v, r)) in octet.iter().zip(&scalar).enumerate() {
                     let got = (live[l] != 0).then(|| lane(&value, l));
-                    let crate::material::Bsdf::Glossy(glossy) = v.bsdf else {
+                    let receiver_lobe = match v.bsdf {
+                        crate::material::Bsdf::Glossy(g) => Some(g),
+                        _ => None,
+                    };
+                    if receiver_lobe.is_none() && source.is_none() {
                         let want = (live_d[l] != 0).then(|| lane(&value_d, l));
                         assert_eq!(bits(got), bits(want), "diffuse lane {l}, VPL at {}", vpl.p);
                         continue;
+                    }
+                    let geometry = uniform_geometry(&x, &r.point(), ir.bound());
+                    let d = Vec3::from(geometry.d);
+                    let f = match receiver_lobe {
+                        Some(g) => g.eval(r.wo_local, r.frame.to_local(d)),
+                        None => r.diffuse.unwrap(),
                     };
-                    let geometry = uniform_geometry(&u, &r.point(), ir.bound());
-                    let f = glossy.eval(r.wo_local, r.frame.to_local(geometry.d.into()));
-                    let (worth, c) = bounded_value(u.radiated, f.to_array(), geometry.g);
-                    let want = (geometry.exists && contributes(f) && worth).then(|| c.into());
-                    assert_eq!(bits(got), bits(want), "Phong lane {l}, VPL at {}", vpl.p);
+                    let radiated = match (&source, vpl.kind) {
+                        (Some(_), VplKind::Surface { wi, .. }) => {
+                            let frame = &vpl.frame;
+                            vpl.flux * vpl_lobe.eval(frame.to_local(-d), frame.to_local(wi))
+                        }
+                        _ => x.radiated,
+                    };
+                    let (worth, c) = bounded_value(radiated, f.to_array(), geometry.g);
+                    let want =
+                        (geometry.exists && contributes(radiated) && contributes(f) && worth)
+                            .then(|| c.into());
+                    assert_eq!(bits(got), bits(want), "lane {l}, VPL at {}", vpl.p);
                     let general = ir.unoccluded_contribution(&scene, vpl, r);
                     assert_eq!(general.is_some(), want.is_some(), "VPL at {}", vpl.p);
+                    let phong_vpl = usize::from(source.is_some());
                     if let (Some(a), Some(b)) = (general, want) {
-                        // And the cosine's relative error of a few ε raised to the power n.
-                        let lobe = 16.0 * glossy.exponent * f32::EPSILON;
-                        assert_near_general_path(a, b, vpl, r, lobe);
-                        glossy_contributing += 1;
+                        // And each cosine's relative error of a few ε raised to its power n.
+                        let n = receiver_lobe.map_or(0.0, |g| g.exponent)
+                            + if source.is_some() {
+                                vpl_lobe.exponent
+                            } else {
+                                0.0
+                            };
+                        assert_near_general_path(a, b, vpl, r, 16.0 * n * f32::EPSILON);
+                        contributing[phong_vpl] += 1;
                     }
-                    compared += 1;
+                    compared[phong_vpl] += 1;
                 }
             }
         }
         assert!(
-            compared > 10_000 && glossy_contributing > 1000,
-            "{compared} Phong pairs, {glossy_contributing} contributing"
+            compared.iter().all(|&n| n > 10_000) && contributing.iter().all(|&n| n > 1000),
+            "{compared:?} pairs (uniform, Phong VPLs), {contributing:?} contributing"
         );
     }
 
