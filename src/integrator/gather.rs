@@ -15,6 +15,13 @@
 //! forms in AVX2 intrinsics (`avx2`), bitwise these, used where the CPU has AVX2; the row also
 //! has a form that computes two VPLs' rows at once in AVX-512 (`avx512`), used where the CPU has
 //! AVX-512F and DQ.
+//!
+//! Where either end has a connectable Phong lobe (a glossy receiver, or a VPL on a glossy
+//! surface), f = ρ/π + k_s (n+2)/(2π) cos^n α replaces ρ/π at that end, and
+//! [`lobe_contributions`] computes the row in lanes too, in the operations of
+//! [`crate::material::Glossy::eval`] (cos^n α in f64, by squarings for an integer n). Before,
+//! such pairs were computed a receiver at a time, and on `scenes/cornell-glossy` the general
+//! path with its Phong lobes was 35 % of `ir`'s time (docs/performance.md, "Eighteenth round").
 
 use crate::material::lobes::PhongLobe;
 use crate::material::luminance;

@@ -44,8 +44,10 @@
 //!   (cornell-specular, 92 % of whose squared error is in 1 % of its pixels: caustics of the
 //!   camera paths) the MSE stays and the pass costs up to a tenth more (48 and 2: 0.97 / 1.11).
 //!   With glossy lobes the MSE stays as well (cornell-glossy 128², 91 % of it in 1 % of the
-//!   pixels) and the pass costs a quarter more (1.26 / 1.28): a glossy VPL's row and a glossy
-//!   receiver's lanes are computed one at a time, so such scenes keep 24 paths per sample.
+//!   pixels) and the pass costs more: 48 and 2 gave 1.26 / 1.28 when glossy VPLs and receivers
+//!   were computed one at a time, and still 0.95 / 0.92 of the old build's 24 and 2 once their
+//!   rows became lanes, against 0.78 / 0.79 for 24 and 2 (docs/performance.md, "Eighteenth
+//!   round"), so such scenes keep 24 paths per sample.
 //!   The second emitter VPL is for short renders: at 48 paths, 2 against 1 give 0.85 of the
 //!   MSE at 8 passes and 0.975 at 32 (the passes' Sobol' points on the lights stratify the
 //!   direct light); 3 give 1.03 at 32 (weaker emitter VPLs fall below the culling threshold).
@@ -70,7 +72,7 @@
 //!   callgrind instructions, relative to 96 paths and (5/D)²): 192 paths and (10/D)² give 0.80
 //!   on the Cornell box, 0.70 with the light next to a wall, 0.83–0.84 on the two mirror scenes,
 //!   1.04–1.09 on the two glass scenes, where the VPL set does not hold the error, and 1.05 on
-//!   cornell-glossy, whose glossy VPLs are computed a lane at a time. (10/D)² with
+//!   cornell-glossy, whose glossy VPLs were then computed a lane at a time. (10/D)² with
 //!   96 paths loses on the diffuse scenes (1.09–1.17); 384 paths (and 32 emitter VPLs) win more
 //!   on them (0.52–0.79) and lose 1.41 on caustics-glass; more emitter VPLs or another culling
 //!   threshold (0.03, 0.08) did not pay (with the plain roulette of then; see the culling item
@@ -121,7 +123,7 @@ pub const DEFAULT_CAUSTIC_PATHS_PER_PIXEL: f32 = 1.0;
 /// Default light paths per camera sample of a pass, N = this × S, in a scene without glossy
 /// lobes (see the module doc's decisions).
 pub const VPL_PATHS_PER_SAMPLE: u32 = 48;
-/// The same in a scene with glossy lobes, whose VPLs' rows are computed a receiver at a time.
+/// The same in a scene with glossy lobes, whose error more VPLs do not lower (its fireflies).
 pub const VPL_PATHS_PER_SAMPLE_GLOSSY: u32 = 24;
 
 /// Default light paths per camera sample for a scene with these features.
@@ -1051,8 +1053,8 @@ impl InstantRadiosity {
         }
         // ---- every unoccluded contribution: a row per VPL, a lane per receiver --------------
         let vpls = pass.subset(subset);
-        // Receivers whose contributions are computed one at a time: all of them for a VPL that
-        // does not radiate uniformly, the non-diffuse ones for a VPL that does.
+        // Receivers whose contributions are computed one at a time: all of them for a VPL whose
+        // rows are not lanes, the ones that are not lanes (`Receiver::set_lane`) for the others.
         let mut every = 0u8;
         let mut scalar = 0u8;
         for (lane, r) in receivers.iter().enumerate() {
@@ -1064,11 +1066,11 @@ impl InstantRadiosity {
             }
         }
         // A VPL without a uniform view (one that radiates nothing worth a ray, or any VPL of a
-        // pass built without views) takes the general path.
+        // pass built without views) takes the general path, unless it is on a Phong lobe.
         let uniform = pass.subset_uniform(subset);
         let cpu = Avx2::detect();
-        // Uniform VPLs' rows two at a time in 16 lanes where the CPU has AVX-512 and no
-        // receiver is computed one at a time (bitwise the same rows).
+        // Uniform VPLs' rows two at a time in 16 lanes where the CPU has AVX-512 and every
+        // receiver is a diffuse lane (bitwise the same rows).
         let pairs = Avx512::detect().filter(|_| scalar == 0 && phong.is_none());
         let (live_rows, value_rows, y_rows) = table.row_slices(vpls.len());
         let mut j = 0;
@@ -1221,8 +1223,9 @@ impl InstantRadiosity {
     #[inline]
     fn unoccluded_contribution(&self, scene: &Scene, vpl: &Vpl, y: &Receiver) -> Option<Vec3> {
         // A uniform VPL at a diffuse receiver: the lanes' own function, so the same bits. (The
-        // receiver is tested first: the glossy receivers that take this path for every VPL
-        // need no uniform view.)
+        // receiver is tested first: the receivers that take this path for every VPL need no
+        // uniform view.) The gather computes a Phong lane's contributions by
+        // `lobe_contributions`; this general path agrees with it up to rounding (tested).
         if let Some(albedo) = y.diffuse {
             if let Some(u) = UniformVpl::of(vpl) {
                 let (exists, c) =
