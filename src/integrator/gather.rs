@@ -23,6 +23,7 @@
 //! such pairs were computed a receiver at a time, and on `scenes/cornell-glossy` the general
 //! path with its Phong lobes was 35 % of `ir`'s time (docs/performance.md, "Eighteenth round").
 
+use crate::material::fractional_power;
 use crate::material::lobes::PhongLobe;
 use crate::material::luminance;
 #[cfg(target_arch = "x86_64")]
@@ -234,8 +235,10 @@ pub(super) struct PhongLanes {
     pub ks: [[f32; 8]; 3],
     /// (n+2)/(2π).
     pub scale: [f64; 8],
-    /// n.
+    /// ⌊n⌋.
     pub exponent: [u32; 8],
+    /// n − ⌊n⌋.
+    pub fraction: [f64; 8],
     /// ω_o in the receiver's shading frame.
     pub wo: [[f32; 8]; 3],
     /// The frame's tangents (its normal is the shading normal of [`ReceiverLanes`]).
@@ -260,10 +263,10 @@ impl PhongLanes {
             a[2][l] = v.z;
         }
         self.scale[l] = lobe.scale;
-        self.exponent[l] = lobe.exponent;
+        (self.exponent[l], self.fraction[l]) = lobe.exponent;
         self.squarings = self
             .squarings
-            .max(u32::BITS - lobe.exponent.leading_zeros());
+            .max(u32::BITS - lobe.exponent.0.leading_zeros());
     }
 }
 
@@ -339,7 +342,8 @@ pub(super) fn lobe_contributions(
             let d_local = [local(&phong.s), local(&phong.t), local(&r.ns)];
             (cosine[l], positive[l]) = phong_cosine(lane(&phong.wo, l), d_local);
         }
-        let power = phong_powers(cosine, positive, &phong.exponent, phong.squarings);
+        let exponent = (&phong.exponent, &phong.fraction);
+        let power = phong_powers(cosine, positive, exponent, phong.squarings);
         for l in 0..8 {
             let ks = lane(&phong.ks, l);
             f[l] = phong_value(f[l], ks, phong.scale[l], power[l]);
@@ -357,9 +361,9 @@ pub(super) fn lobe_contributions(
             (cosine[l], positive[l]) = phong_cosine([local(s), local(t), local(n)], wi);
         }
         let lobe = &source.lobe;
-        let exponent = [lobe.exponent; 8];
-        let squarings = u32::BITS - lobe.exponent.leading_zeros();
-        let power = phong_powers(cosine, positive, &exponent, squarings);
+        let (whole, fraction) = ([lobe.exponent.0; 8], [lobe.exponent.1; 8]);
+        let squarings = u32::BITS - lobe.exponent.0.leading_zeros();
+        let power = phong_powers(cosine, positive, (&whole, &fraction), squarings);
         for l in 0..8 {
             let f_x = phong_value(
                 lobe.kd_pi.to_array(),
@@ -393,17 +397,19 @@ fn phong_cosine(wo: [f32; 3], wi: [f32; 3]) -> (f64, bool) {
     (cosine, dot > 0.0)
 }
 
-/// cos^n α of each lane (`exponent[l]` = n), 0 where the cosine is not positive: `squarings`
-/// rounds of squaring every lane's base, a lane's product taking the base where its n has the
-/// round's bit (the products of [`crate::material::Glossy`]'s squarings, in their order).
+/// cos^n α of each lane (n = `exponent.0[l]` + `exponent.1[l]`, ⌊n⌋ and n − ⌊n⌋), 0 where the
+/// cosine is not positive, in the steps of [`crate::material::Glossy`]'s power: `squarings`
+/// rounds of squaring every lane's base, a lane's product taking the base where its ⌊n⌋ has the
+/// round's bit (its squarings' products, in their order), then times the cosine to the fraction
+/// where there is one.
 #[inline(always)]
 fn phong_powers(
-    mut base: [f64; 8],
+    cosine: [f64; 8],
     positive: [bool; 8],
-    exponent: &[u32; 8],
+    (exponent, fraction): (&[u32; 8], &[f64; 8]),
     squarings: u32,
 ) -> [f64; 8] {
-    let mut power = [1.0f64; 8];
+    let (mut base, mut power) = (cosine, [1.0f64; 8]);
     for i in 0..squarings {
         for l in 0..8 {
             if (exponent[l] >> i) & 1 == 1 {
@@ -412,7 +418,16 @@ fn phong_powers(
             base[l] *= base[l];
         }
     }
-    std::array::from_fn(|l| if positive[l] { power[l] } else { 0.0 })
+    // (A loop, not `std::array::from_fn`, whose closure can stay out of line in baseline code.)
+    for l in 0..8 {
+        if fraction[l] > 0.0 {
+            power[l] *= fractional_power(cosine[l], fraction[l]);
+        }
+        if !positive[l] {
+            power[l] = 0.0;
+        }
+    }
+    power
 }
 
 /// ρ/π + k_s · ((n+2)/(2π) · cos^n α) as f32, by channel, as [`crate::material::Glossy::eval`]

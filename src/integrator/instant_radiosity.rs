@@ -1710,20 +1710,20 @@ mod tests {
     #[test]
     fn phong_lanes_are_the_glossy_bsdf() {
         // The Cornell box's receivers, two of every three as Phong surfaces with a connectable
-        // lobe (exponents 20 and 7, so octets mix them with diffuse lanes), and its VPLs, then
-        // its surface VPLs as Phong ones (exponent 12): each lane's contribution is bitwise what
+        // lobe (exponents 20 and 7.3, so octets mix them with diffuse lanes), and its VPLs, then
+        // its surface VPLs as Phong ones (exponent 12.6): each lane's contribution is bitwise what
         // `Glossy::eval` gives at both ends' local directions with the pair's uniform geometry
         // (a diffuse receiver's, from a uniform VPL, bitwise its `uniform_contributions` value),
         // and agrees with the general path up to rounding.
         let (scene, ir, vpls, receivers) = cornell_pairs();
         let (phong20, phong7) = (
             phong_copies(&receivers, 20.0),
-            phong_copies(&receivers, 7.0),
+            phong_copies(&receivers, 7.3),
         );
         let mixed: Vec<Vertex> = (0..receivers.len())
             .map(|i| [receivers[i], phong20[i], phong7[i]][i % 3])
             .collect();
-        let vpl_lobe = crate::material::Glossy::new(Vec3::splat(0.5), Vec3::splat(0.3), 12.0);
+        let vpl_lobe = crate::material::Glossy::new(Vec3::splat(0.5), Vec3::splat(0.3), 12.6);
         let phong_vpls: Vec<Vpl> = vpls
             .iter()
             .filter_map(|v| match v.kind {

@@ -90,11 +90,11 @@ impl Glossy {
         (self.exponent as f64 + 2.0) / (2.0 * std::f64::consts::PI)
     }
 
-    /// n as an integer where [`Glossy::eval`] raises cos α to it by squarings (see [`power`]):
-    /// the form whose lanes the gather computes side by side.
+    /// n as ⌊n⌋ and n − ⌊n⌋ where [`Glossy::eval`] raises cos α to it without `powf` (see
+    /// [`power`]): the form whose lanes the gather computes side by side.
     #[inline]
-    pub(crate) fn integer_exponent(&self) -> Option<u32> {
-        squared(self.exponent)
+    pub(crate) fn split_exponent(&self) -> Option<(u32, f64)> {
+        split_exponent(self.exponent)
     }
 
     /// Mixture density `P_d·cos θi/π + (1 − P_d)·(n+1)/(2π)·cos^n α` on the side of `wo`, 0
@@ -153,21 +153,25 @@ impl Glossy {
     }
 }
 
-/// Exponents up to this are raised by [`power`]'s squarings (at most 21 products).
+/// Exponents up to this are raised by [`power`] without `powf` (at most 21 squarings): above
+/// the loaders' [`super::MAX_PHONG_EXPONENT`].
 const SQUARING_EXPONENTS: f32 = (1 << 20) as f32;
 
-/// `x^n` for x in (0, 1] and a Phong exponent n ≥ 0: for an integer n up to
-/// [`SQUARING_EXPONENTS`] (MTL's `Ns` mostly is one) by repeated squaring, else `powf`.
+/// `x^n` for x in (0, 1] and a Phong exponent n ≥ 0: x^⌊n⌋ by repeated squaring, times
+/// x^(n − ⌊n⌋) by [`fractional_power`] where n is not an integer (glTF's Ns = 2/α² − 2 never
+/// is); `powf` above [`SQUARING_EXPONENTS`].
 ///
 /// Why: the glossy lobe is evaluated for every VPL at every glossy receiver, and `powf` was 11 %
-/// of `ir`'s time on `scenes/cornell-glossy` (perf, docs/performance.md "Eighteenth round").
-/// The squarings are plain f64 products in a fixed order, so every build gives the same bits
-/// (`f64::powi` promises no precision and may differ between builds). Each product rounds once,
-/// and a rounding error in a factor raised to 2^k grows 2^k-fold, so the relative error is at most
-/// about 2n·2⁻⁵³: 2e-12 at n = 1e4, far below f32's 6e-8 (the test below compares with `powf`).
+/// of `ir`'s time on `scenes/cornell-glossy` (perf, docs/performance.md "Eighteenth round"); and
+/// plain f64 operations in a fixed order give the same bits in every build and in the gather's
+/// lanes, which compute this in the same steps (`integrator::gather::lobe_contributions`;
+/// `f64::powi` promises no precision and may differ between builds). Each product rounds once,
+/// and a rounding error in a factor raised to 2^k grows 2^k-fold, so the squarings' relative
+/// error is at most about 2n·2⁻⁵³: 2e-12 at n = 1e4, far below f32's 6e-8 (the test below
+/// compares with `powf`).
 #[inline]
 fn power(x: f64, n: f32) -> f64 {
-    let Some(mut bits) = squared(n) else {
+    let Some((mut bits, fraction)) = split_exponent(n) else {
         return x.powf(n as f64);
     };
     let (mut base, mut product) = (x, 1.0f64);
@@ -178,35 +182,96 @@ fn power(x: f64, n: f32) -> f64 {
         base *= base;
         bits >>= 1;
     }
-    product
+    if fraction > 0.0 {
+        product * fractional_power(x, fraction)
+    } else {
+        product
+    }
 }
 
-/// n as an integer where [`power`] squares (an integer up to [`SQUARING_EXPONENTS`]).
+/// n as ⌊n⌋ and n − ⌊n⌋ (exact in f32), where [`power`] raises to it without `powf`.
 #[inline]
-fn squared(n: f32) -> Option<u32> {
-    (n.fract() == 0.0 && n <= SQUARING_EXPONENTS).then_some(n as u32)
+pub(crate) fn split_exponent(n: f32) -> Option<(u32, f64)> {
+    (0.0..=SQUARING_EXPONENTS).contains(&n).then(|| {
+        let whole = n.floor();
+        (whole as u32, f64::from(n - whole))
+    })
+}
+
+/// 1/k! for k = 0 … 13: e^u to degree 13, below 7e-14 relative for u in [0, ln 2).
+const EXP_TAYLOR: [f64; 14] = {
+    let mut c = [1.0f64; 14];
+    let mut k = 1;
+    while k < 14 {
+        c[k] = c[k - 1] / k as f64;
+        k += 1;
+    }
+    c
+};
+
+/// 2⁵², whose f64 holds an integer below 2⁵² in its low mantissa bits.
+const TWO_52: f64 = (1u64 << 52) as f64;
+
+/// x^f for x in (0, 1] and f in [0, 1): 2^(f log₂ x) in plain f64 operations, no libm (see
+/// [`power`]; the AVX2 build runs it 4 lanes wide), relative error below 1e-11 (tested against
+/// `powf`); 0 where x is below the smallest normal f64 or the power is.
+///
+/// log₂ x = e + log₂ m with x = m 2^e, m in [√½, √2), and log₂ m = (2/ln 2) atanh s,
+/// s = (m − 1)/(m + 1), |s| ≤ 0.172, by its odd series to s¹³ (the next term is below 3e-13);
+/// 2^t = 2^k e^(r ln 2), k = ⌊t⌋, r = t − k in [0, 1), by [`EXP_TAYLOR`]. The integers move
+/// between f64 and the exponent field by the bits of 2⁵² + i, so no lane leaves the vector unit.
+#[inline(always)]
+pub(crate) fn fractional_power(x: f64, f: f64) -> f64 {
+    let bits = x.to_bits();
+    let mantissa = f64::from_bits((bits & ((1u64 << 52) - 1)) | (1023u64 << 52));
+    let high = mantissa > std::f64::consts::SQRT_2;
+    let m = if high { mantissa * 0.5 } else { mantissa };
+    // e + 1023 (+1 where m was halved), as a float.
+    let biased = f64::from_bits(TWO_52.to_bits() | (bits >> 52)) - TWO_52;
+    let e = biased - 1023.0 + if high { 1.0 } else { 0.0 };
+    let s = (m - 1.0) / (m + 1.0);
+    let s2 = s * s;
+    let mut series = 1.0 / 13.0;
+    for k in (0..6).rev() {
+        series = series * s2 + 1.0 / (2 * k + 1) as f64;
+    }
+    let log2 = e + (2.0 / std::f64::consts::LN_2) * (s * series);
+    let t = f * log2;
+    let k = t.floor();
+    let u = (t - k) * std::f64::consts::LN_2;
+    let mut exp = EXP_TAYLOR[13];
+    for c in EXP_TAYLOR[..13].iter().rev() {
+        exp = exp * u + c;
+    }
+    // 2^k from k + 1023 in the exponent field (k ≥ −1022; below, the power is 0).
+    let scale = f64::from_bits(((k + 1023.0) + TWO_52).to_bits() << 52);
+    if x >= f64::MIN_POSITIVE && k >= -1022.0 {
+        exp * scale
+    } else {
+        0.0
+    }
 }
 
 #[cfg(test)]
 mod power_tests {
     use super::power;
+    use crate::material::test_support::SplitMix64;
 
     #[test]
     fn squarings_agree_with_powf() {
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rng = SplitMix64::new(3);
         for n in [
             0.0f32, 1.0, 2.0, 3.0, 20.0, 200.0, 1e4, 12_345.0, 1e6, 20.5, 96.078_43,
         ] {
             for _ in 0..2000 {
-                state = state
-                    .wrapping_mul(6_364_136_223_846_793_005)
-                    .wrapping_add(1);
                 // Cosines spread over (0, 1], most of them near 1 where a sharp lobe lives.
-                let t = (state >> 11) as f64 / (1u64 << 53) as f64;
+                let t = rng.next_f64();
                 let x = (1.0 - t * t * t).max(1e-300);
                 let (got, want) = (power(x, n), x.powf(n as f64));
-                // The doc's bound, 2n·2⁻⁵³, with room for powf's own rounding.
-                let bound = (2.0 * n as f64 + 8.0) * f64::EPSILON / 2.0;
+                // The doc's bound, 2n·2⁻⁵³, with room for powf's own rounding, and the
+                // fractional power's 1e-11.
+                let fractional = if n.fract() > 0.0 { 1e-11 } else { 0.0 };
+                let bound = (2.0 * n as f64 + 8.0) * f64::EPSILON / 2.0 + fractional;
                 if want > 1e-290 {
                     assert!(
                         ((got - want) / want).abs() <= bound,
@@ -219,5 +284,29 @@ mod power_tests {
         }
         assert_eq!(power(1.0, 1e4), 1.0);
         assert_eq!(power(0.5, 0.0), 1.0);
+    }
+
+    #[test]
+    fn fractional_powers_agree_with_powf() {
+        let mut rng = SplitMix64::new(5);
+        let mut next = || rng.next_f64();
+        for i in 0..200_000 {
+            // x log-uniform over (1e-300, 1], and near 1; f over [0, 1).
+            let x = if i % 2 == 0 {
+                10f64.powf(-300.0 * next())
+            } else {
+                1.0 - next() * 1e-6
+            };
+            let f = next();
+            let (got, want) = (super::fractional_power(x, f), x.powf(f));
+            assert!(
+                ((got - want) / want).abs() <= 1e-11,
+                "{x}^{f}: {got} against powf's {want}"
+            );
+        }
+        assert_eq!(super::fractional_power(1.0, 0.75), 1.0);
+        assert_eq!(super::fractional_power(0.25, 0.5), 0.5);
+        assert_eq!(super::fractional_power(1e-310, 0.5), 0.0);
+        assert_eq!(super::fractional_power(f64::MIN_POSITIVE, 0.0), 1.0);
     }
 }

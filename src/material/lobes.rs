@@ -107,16 +107,16 @@ impl LobeSplit {
     }
 
     /// The connectable part f_c = ρ/π + k_s (n+2)/(2π) cos^n α of a Phong `bsdf` whose glossy
-    /// lobe is connectable, in the terms [`super::Glossy::eval`] computes it with, where n is an
-    /// integer it raises cos α to by squarings: the form the gather computes for 8 receivers at
-    /// once. `None` for any other BSDF (or exponent).
+    /// lobe is connectable, in the terms [`super::Glossy::eval`] computes it with (n as ⌊n⌋ and
+    /// n − ⌊n⌋, where it raises cos α to n without `powf`): the form the gather computes for 8
+    /// receivers at once. `None` for any other BSDF (or an exponent above the loaders' limit).
     pub fn connectable_phong(&self, bsdf: &Bsdf) -> Option<PhongLobe> {
         match bsdf {
             Bsdf::Glossy(g) if !self.phong_is_chain(bsdf) => Some(PhongLobe {
                 kd_pi: g.kd * FRAC_1_PI,
                 ks: g.ks,
                 scale: g.lobe_scale(),
-                exponent: g.integer_exponent()?,
+                exponent: g.split_exponent()?,
             }),
             _ => None,
         }
@@ -199,8 +199,8 @@ pub struct PhongLobe {
     pub ks: Vec3,
     /// (n+2)/(2π).
     pub scale: f64,
-    /// n.
-    pub exponent: u32,
+    /// ⌊n⌋ and n − ⌊n⌋.
+    pub exponent: (u32, f64),
 }
 
 #[cfg(test)]

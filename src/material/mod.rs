@@ -129,6 +129,7 @@ mod tests;
 
 pub use dielectric::Dielectric;
 pub use diffuse::Diffuse;
+pub(crate) use glossy::fractional_power;
 pub use glossy::Glossy;
 pub use lobes::{LobeSample, LobeSplit};
 pub use mirror::Mirror;
