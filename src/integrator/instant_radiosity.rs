@@ -1711,10 +1711,11 @@ mod tests {
     fn phong_lanes_are_the_glossy_bsdf() {
         // The Cornell box's receivers, two of every three as Phong surfaces with a connectable
         // lobe (exponents 20 and 7.3, so octets mix them with diffuse lanes), and its VPLs, then
-        // its surface VPLs as Phong ones (exponent 12.6): each lane's contribution is bitwise what
-        // `Glossy::eval` gives at both ends' local directions with the pair's uniform geometry
-        // (a diffuse receiver's, from a uniform VPL, bitwise its `uniform_contributions` value),
-        // and agrees with the general path up to rounding.
+        // its surface VPLs as Phong ones (exponent 12.6): each lane's contribution is what
+        // `Glossy::eval` gives at both ends' local directions with the pair's uniform geometry,
+        // bitwise where the exponents are integers (a diffuse receiver's, from a uniform VPL,
+        // bitwise its `uniform_contributions` value), and agrees with the general path up to
+        // rounding.
         let (scene, ir, vpls, receivers) = cornell_pairs();
         let (phong20, phong7) = (
             phong_copies(&receivers, 20.0),
@@ -1741,6 +1742,7 @@ mod tests {
         let bits = |c: Option<Vec3>| c.map(|c| c.to_array().map(f32::to_bits));
         let lane = |v: &[[f32; LANES]; 3], l: usize| Vec3::new(v[0][l], v[1][l], v[2][l]);
         let (mut compared, mut contributing) = ([0; 2], [0; 2]);
+        let mut exact_or_not = [0usize; 2];
         for octet in mixed.chunks(LANES) {
             let scalar: Vec<Receiver> = octet.iter().map(|v| Receiver::new(v, &ir.split)).collect();
             let (mut lanes, mut phong) = (ReceiverLanes::default(), None);
@@ -1787,7 +1789,22 @@ mod tests {
                     let want =
                         (geometry.exists && contributes(radiated) && contributes(f) && worth)
                             .then(|| c.into());
-                    assert_eq!(bits(got), bits(want), "lane {l}, VPL at {}", vpl.p);
+                    // Bitwise where every exponent is an integer (the same squarings); else
+                    // the lanes' x^(n − ⌊n⌋) is within 1e-11 of `Glossy::eval`'s `powf`, and a
+                    // lobe rounded to f32 may differ by an ulp (1.2e-7) at each end.
+                    let integers = receiver_lobe.is_none_or(|g| g.exponent.fract() == 0.0)
+                        && (source.is_none() || vpl_lobe.exponent.fract() == 0.0);
+                    if integers {
+                        assert_eq!(bits(got), bits(want), "lane {l}, VPL at {}", vpl.p);
+                    } else {
+                        assert_eq!(got.is_some(), want.is_some(), "lane {l}, VPL at {}", vpl.p);
+                        if let (Some(a), Some(b)) = (got, want) {
+                            let off = (a - b).abs().max_element() / b.max_element();
+                            assert!(off <= 1e-6, "lane {l}: {a} against {b}");
+                        }
+                        exact_or_not[1] += 1;
+                    }
+                    exact_or_not[0] += usize::from(integers);
                     let general = ir.unoccluded_contribution(&scene, vpl, r);
                     assert_eq!(general.is_some(), want.is_some(), "VPL at {}", vpl.p);
                     let phong_vpl = usize::from(source.is_some());
@@ -1809,6 +1826,10 @@ mod tests {
         assert!(
             compared.iter().all(|&n| n > 10_000) && contributing.iter().all(|&n| n > 1000),
             "{compared:?} pairs (uniform, Phong VPLs), {contributing:?} contributing"
+        );
+        assert!(
+            exact_or_not.iter().all(|&n| n > 10_000),
+            "{exact_or_not:?} pairs with integer exponents, and not"
         );
     }
 

@@ -90,8 +90,8 @@ impl Glossy {
         (self.exponent as f64 + 2.0) / (2.0 * std::f64::consts::PI)
     }
 
-    /// n as ⌊n⌋ and n − ⌊n⌋ where [`Glossy::eval`] raises cos α to it without `powf` (see
-    /// [`power`]): the form whose lanes the gather computes side by side.
+    /// n as ⌊n⌋ and n − ⌊n⌋ (see [`split_exponent`]): the form in which the gather's lanes
+    /// raise cos α to n, as [`Glossy::eval`]'s squarings do for an integer n.
     #[inline]
     pub(crate) fn split_exponent(&self) -> Option<(u32, f64)> {
         split_exponent(self.exponent)
@@ -157,22 +157,24 @@ impl Glossy {
 /// the loaders' [`super::MAX_PHONG_EXPONENT`].
 const SQUARING_EXPONENTS: f32 = (1 << 20) as f32;
 
-/// `x^n` for x in (0, 1] and a Phong exponent n ≥ 0: x^⌊n⌋ by repeated squaring, times
-/// x^(n − ⌊n⌋) by [`fractional_power`] where n is not an integer (glTF's Ns = 2/α² − 2 never
-/// is); `powf` above [`SQUARING_EXPONENTS`].
+/// `x^n` for x in (0, 1] and a Phong exponent n ≥ 0: for an integer n up to
+/// [`SQUARING_EXPONENTS`] (MTL's `Ns` mostly is one) by repeated squaring, else `powf`.
 ///
 /// Why: the glossy lobe is evaluated for every VPL at every glossy receiver, and `powf` was 11 %
-/// of `ir`'s time on `scenes/cornell-glossy` (perf, docs/performance.md "Eighteenth round"); and
-/// plain f64 operations in a fixed order give the same bits in every build and in the gather's
-/// lanes, which compute this in the same steps (`integrator::gather::lobe_contributions`;
-/// `f64::powi` promises no precision and may differ between builds). Each product rounds once,
-/// and a rounding error in a factor raised to 2^k grows 2^k-fold, so the squarings' relative
-/// error is at most about 2n·2⁻⁵³: 2e-12 at n = 1e4, far below f32's 6e-8 (the test below
-/// compares with `powf`).
+/// of `ir`'s time on `scenes/cornell-glossy` (perf, docs/performance.md "Eighteenth round").
+/// The squarings are plain f64 products in a fixed order, so every build gives the same bits,
+/// and so do the gather's lanes, which square in the same steps
+/// (`integrator::gather::lobe_contributions`; `f64::powi` promises no precision and may differ
+/// between builds). Each product rounds once, and a rounding error in a factor raised to 2^k
+/// grows 2^k-fold, so the relative error is at most about 2n·2⁻⁵³: 2e-12 at n = 1e4, far below
+/// f32's 6e-8 (the test below compares with `powf`). For a non-integer n (glTF's Ns = 2/α² − 2
+/// never is one) one `powf` is the fastest scalar form: [`fractional_power`], which the lanes
+/// use for x^(n − ⌊n⌋), took a render of `path` 1.02 → 1.21 s (its polynomials' latency).
 #[inline]
 fn power(x: f64, n: f32) -> f64 {
-    let Some((mut bits, fraction)) = split_exponent(n) else {
-        return x.powf(n as f64);
+    let mut bits = match split_exponent(n) {
+        Some((whole, fraction)) if fraction == 0.0 => whole,
+        _ => return x.powf(n as f64),
     };
     let (mut base, mut product) = (x, 1.0f64);
     while bits != 0 {
@@ -182,14 +184,11 @@ fn power(x: f64, n: f32) -> f64 {
         base *= base;
         bits >>= 1;
     }
-    if fraction > 0.0 {
-        product * fractional_power(x, fraction)
-    } else {
-        product
-    }
+    product
 }
 
-/// n as ⌊n⌋ and n − ⌊n⌋ (exact in f32), where [`power`] raises to it without `powf`.
+/// n as ⌊n⌋ and n − ⌊n⌋ (exact in f32), up to [`SQUARING_EXPONENTS`]: where [`power`] squares
+/// (a fraction of 0) and the gather's lanes raise to it without `powf`.
 #[inline]
 pub(crate) fn split_exponent(n: f32) -> Option<(u32, f64)> {
     (0.0..=SQUARING_EXPONENTS).contains(&n).then(|| {
@@ -212,9 +211,10 @@ const EXP_TAYLOR: [f64; 14] = {
 /// 2⁵², whose f64 holds an integer below 2⁵² in its low mantissa bits.
 const TWO_52: f64 = (1u64 << 52) as f64;
 
-/// x^f for x in (0, 1] and f in [0, 1): 2^(f log₂ x) in plain f64 operations, no libm (see
-/// [`power`]; the AVX2 build runs it 4 lanes wide), relative error below 1e-11 (tested against
-/// `powf`); 0 where x is below the smallest normal f64 or the power is.
+/// x^f for x in (0, 1] and f in [0, 1): 2^(f log₂ x) in plain f64 operations, no libm, so the
+/// gather's lanes raise to a non-integer Phong exponent without a call (the AVX2 build runs it
+/// 4 lanes wide); relative error below 1e-11 (tested against `powf`, which [`power`] keeps for
+/// one value at a time); 0 where x is below the smallest normal f64 or the power is.
 ///
 /// log₂ x = e + log₂ m with x = m 2^e, m in [√½, √2), and log₂ m = (2/ln 2) atanh s,
 /// s = (m − 1)/(m + 1), |s| ≤ 0.172, by its odd series to s¹³ (the next term is below 3e-13);
@@ -268,10 +268,8 @@ mod power_tests {
                 let t = rng.next_f64();
                 let x = (1.0 - t * t * t).max(1e-300);
                 let (got, want) = (power(x, n), x.powf(n as f64));
-                // The doc's bound, 2n·2⁻⁵³, with room for powf's own rounding, and the
-                // fractional power's 1e-11.
-                let fractional = if n.fract() > 0.0 { 1e-11 } else { 0.0 };
-                let bound = (2.0 * n as f64 + 8.0) * f64::EPSILON / 2.0 + fractional;
+                // The doc's bound, 2n·2⁻⁵³, with room for powf's own rounding.
+                let bound = (2.0 * n as f64 + 8.0) * f64::EPSILON / 2.0;
                 if want > 1e-290 {
                     assert!(
                         ((got - want) / want).abs() <= bound,
