@@ -19,7 +19,8 @@
 //! Where either end has a connectable Phong lobe (a glossy receiver, or a VPL on a glossy
 //! surface), f = ρ/π + k_s (n+2)/(2π) cos^n α replaces ρ/π at that end, and
 //! [`lobe_contributions`] computes the row in lanes too, in the operations of
-//! [`crate::material::Glossy::eval`] (cos^n α in f64, by squarings for an integer n). Before,
+//! [`crate::material::Glossy::eval`] (cos^n α in f64: squarings for ⌊n⌋, and for a fraction
+//! of n a polynomial power within 1e-11 of the `powf` the scalar lobe keeps). Before,
 //! such pairs were computed a receiver at a time, and on `scenes/cornell-glossy` the general
 //! path with its Phong lobes was 35 % of `ir`'s time (docs/performance.md, "Eighteenth round").
 
