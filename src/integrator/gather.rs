@@ -305,8 +305,9 @@ pub(super) enum LobeSource<'a> {
 /// at a receiver with a lobe in `phong` (ω_o its own, ω_i = d = x − y, both in its shading
 /// frame), else f = ρ/π; and u = α Φ ⊙ f_c(ω_o = −d, ω_in) in x's frame for a Phong VPL, else
 /// the uniform VPL's `radiated`. Each lobe takes the operations of [`crate::material::Glossy::eval`]
-/// for its local directions, in the same order, so the same bits (its reflection onto the upper
-/// side changes signs only, which no product or sum here sees; cos α ≤ 0 gives the lobe 0). A
+/// for its local directions, in the same order, so the same bits for an integer n (its
+/// reflection onto the upper side changes signs only, which no product or sum here sees;
+/// cos α ≤ 0 gives the lobe 0), and for a fraction of n within 1e-11 of its `powf`. A
 /// diffuse lane's f is ρ/π + 0 where other lanes have lobes: bitwise its
 /// [`uniform_contributions`] value, so a receiver's contributions do not depend on its
 /// neighbours. In stages over the lanes (geometry, cosines, squarings, values), each a loop the
@@ -332,8 +333,12 @@ pub(super) fn lobe_contributions(
         g[l] = geometry.g;
         d[l] = geometry.d;
     }
-    // f at the receivers.
-    let mut f: [[f32; 3]; 8] = std::array::from_fn(|l| lane(&r.albedo, l));
+    // f at the receivers (a loop, not `std::array::from_fn`: its closure can stay out of line,
+    // in baseline code).
+    let mut f = [[0.0f32; 3]; 8];
+    for (l, f) in f.iter_mut().enumerate() {
+        *f = lane(&r.albedo, l);
+    }
     if let Some(phong) = phong {
         let (mut cosine, mut positive) = ([0.0f64; 8], [false; 8]);
         for l in 0..8 {
@@ -419,7 +424,6 @@ fn phong_powers(
             base[l] *= base[l];
         }
     }
-    // (A loop, not `std::array::from_fn`, whose closure can stay out of line in baseline code.)
     for l in 0..8 {
         if fraction[l] > 0.0 {
             power[l] *= fractional_power(cosine[l], fraction[l]);
