@@ -356,9 +356,7 @@ impl Receiver {
             origin: offset_ray_origin(y.p, y.ng, v.wo),
         }
     }
-}
 
-impl Receiver {
     /// The receiver as a uniform VPL's contribution sees it.
     #[inline]
     fn point(&self) -> ReceiverPoint {
@@ -1135,8 +1133,9 @@ impl InstantRadiosity {
                     }
                 },
             };
-            // Nothing computed one at a time: `uniform_row` wrote the row's luminance. (A VPL
-            // without a uniform view never stops here: `every` has a bit, `any` above.)
+            // Nothing computed one at a time: `uniform_row` or the lobe row wrote the row's
+            // luminance. (A VPL of the general path never stops here: `every` has a bit, `any`
+            // above.)
             if one_by_one == 0 {
                 continue;
             }
