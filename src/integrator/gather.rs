@@ -304,11 +304,11 @@ pub(super) enum LobeSource<'a> {
 ///
 /// at a receiver with a lobe in `phong` (ω_o its own, ω_i = d = x − y, both in its shading
 /// frame), else f = ρ/π; and u = α Φ ⊙ f_c(ω_o = −d, ω_in) in x's frame for a Phong VPL, else
-/// the uniform VPL's `radiated`. Each lobe takes the operations of [`crate::material::Glossy::eval`]
-/// for its local directions, in the same order, so the same bits for an integer n (its
-/// reflection onto the upper side changes signs only, which no product or sum here sees;
-/// cos α ≤ 0 gives the lobe 0), and for a fraction of n within 1e-11 of its `powf`. A
-/// diffuse lane's f is ρ/π + 0 where other lanes have lobes: bitwise its
+/// the uniform VPL's `radiated`. Each lobe takes the operations of
+/// [`crate::material::Glossy::eval`] for its local directions, in the same order, so the same
+/// bits for an integer n (its reflection onto the upper side changes signs only, which no
+/// product or sum here sees; cos α ≤ 0 gives the lobe 0), and for a fraction of n within 1e-11
+/// of its `powf`. A diffuse lane's f is ρ/π + 0 where other lanes have lobes: bitwise its
 /// [`uniform_contributions`] value, so a receiver's contributions do not depend on its
 /// neighbours. In stages over the lanes (geometry, cosines, squarings, values), each a loop the
 /// AVX2 build runs 8 wide; the squarings are one loop for all lanes, as many as the largest n

@@ -167,9 +167,10 @@ const SQUARING_EXPONENTS: f32 = (1 << 20) as f32;
 /// (`integrator::gather::lobe_contributions`; `f64::powi` promises no precision and may differ
 /// between builds). Each product rounds once, and a rounding error in a factor raised to 2^k
 /// grows 2^k-fold, so the relative error is at most about 2n·2⁻⁵³: 2e-12 at n = 1e4, far below
-/// f32's 6e-8 (the test below compares with `powf`). For a non-integer n (glTF's Ns = 2/α² − 2
-/// never is one) one `powf` is the fastest scalar form: [`fractional_power`], which the lanes
-/// use for x^(n − ⌊n⌋), took a render of `path` 1.02 → 1.21 s (its polynomials' latency).
+/// f32's 6e-8 (the test below compares with `powf`). For a non-integer n (glTF's
+/// Ns = 2/α² − 2 almost never is an integer) one `powf` is the fastest scalar form:
+/// [`fractional_power`], which the lanes use for x^(n − ⌊n⌋), took a render of `path`
+/// 1.02 → 1.21 s (its polynomials' latency).
 #[inline]
 fn power(x: f64, n: f32) -> f64 {
     let mut bits = match split_exponent(n) {

@@ -107,9 +107,9 @@ impl LobeSplit {
     }
 
     /// The connectable part f_c = ρ/π + k_s (n+2)/(2π) cos^n α of a Phong `bsdf` whose glossy
-    /// lobe is connectable, in the terms [`super::Glossy::eval`] computes it with (n as ⌊n⌋ and
-    /// n − ⌊n⌋, where it raises cos α to n without `powf`): the form the gather computes for 8
-    /// receivers at once. `None` for any other BSDF (or an exponent above the loaders' limit).
+    /// lobe is connectable, in the terms [`super::Glossy::eval`] computes it with, n split into
+    /// ⌊n⌋ and n − ⌊n⌋: the form the gather computes for 8 receivers at once. `None` for any
+    /// other BSDF (or an exponent above the loaders' limit).
     pub fn connectable_phong(&self, bsdf: &Bsdf) -> Option<PhongLobe> {
         match bsdf {
             Bsdf::Glossy(g) if !self.phong_is_chain(bsdf) => Some(PhongLobe {
