@@ -139,11 +139,19 @@ pub fn vpl_bytes(
         IntegratorKind::Path => 0,
         IntegratorKind::Ir | IntegratorKind::IrClamped | IntegratorKind::IrUnbounded => {
             // VPLs: one per non-specular light-path vertex, budget 8 per path (roulette on the
-            // albedo keeps the mean near 1/(1 − albedo)), plus the emitter VPLs; splat images
-            // only in scenes with specular materials, and the render loop caps those batches at
-            // 256 MiB.
-            let per_pass = (u64::from(vpl_paths) * 8 + u64::from(direct_vpls))
-                * std::mem::size_of::<crate::vpl::Vpl>() as u64;
+            // albedo keeps the mean near 1/(1 − albedo)), plus the emitter VPLs, each with its
+            // uniform view for the gather and, in a scene with glossy lobes, its Phong view;
+            // splat images only in scenes with specular materials, and the render loop caps
+            // those batches at 256 MiB.
+            use crate::vpl::{PhongVpl, UniformVpl, Vpl};
+            use std::mem::size_of;
+            let phong = if scene.features().glossy {
+                size_of::<Option<PhongVpl>>()
+            } else {
+                0
+            };
+            let per_vpl = size_of::<Vpl>() + size_of::<Option<UniformVpl>>() + phong;
+            let per_pass = (u64::from(vpl_paths) * 8 + u64::from(direct_vpls)) * per_vpl as u64;
             let splat = if scene.features().specular {
                 (256u64 << 20).min(pixels * 12 * passes_in_flight)
             } else {

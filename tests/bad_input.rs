@@ -368,7 +368,7 @@ fn a_film_larger_than_the_available_memory_is_refused_with_the_numbers() {
         "8192x8192 under a 1.5 GB address-space limit",
         &o,
         &[
-            "a 8192x8192 render needs 5.1 GiB (film 3.0 GiB, output images 1.7 GiB, per-pass data",
+            "a 8192x8192 render needs 5.3 GiB (film 3.0 GiB, output images 1.7 GiB, per-pass data",
             "is available (address-space limit",
             "lower the resolution",
         ],

@@ -31,7 +31,7 @@ use crate::material::luminance;
 mod avx2;
 #[cfg(target_arch = "x86_64")]
 mod avx512;
-use crate::vpl::UniformVpl;
+use crate::vpl::{PhongVpl, UniformVpl};
 use glam::Vec3;
 
 /// Receivers of one gather, by lane.
@@ -269,22 +269,6 @@ impl PhongLanes {
             .squarings
             .max(u32::BITS - lobe.exponent.0.leading_zeros());
     }
-}
-
-/// A surface VPL on a connectable Phong lobe ([`PhongLobe`]), as its rows are computed in
-/// lanes: toward a receiver y it radiates α Φ ⊙ f_c(ω_o, ω_in), ω_o the direction from x to y.
-#[derive(Clone, Copy, Debug)]
-pub(super) struct PhongVpl {
-    /// Position, normals and the side its light arrived on (`radiated` unused).
-    pub at: UniformVpl,
-    /// α Φ.
-    pub flux: Vec3,
-    pub lobe: PhongLobe,
-    /// Its frame's tangents (the normal is `at.n`).
-    pub s: Vec3,
-    pub t: Vec3,
-    /// ω_in in that frame.
-    pub wi: Vec3,
 }
 
 /// The VPL of a row of [`lobe_contributions`].

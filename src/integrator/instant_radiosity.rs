@@ -97,8 +97,8 @@
 
 use super::gather::{
     lobe_contributions, row_luminance, set_bits, uniform_contribution, uniform_row,
-    uniform_row_pairs, Avx2, Avx512, ContributionTable, LobeSource, PhongLanes, PhongVpl,
-    ReceiverLanes, ReceiverPoint, LIVE,
+    uniform_row_pairs, Avx2, Avx512, ContributionTable, LobeSource, PhongLanes, ReceiverLanes,
+    ReceiverPoint, LIVE,
 };
 use super::residual_reach::ResidualReach;
 use super::{contributes, IrSettings, RayCounts};
@@ -1065,7 +1065,7 @@ impl InstantRadiosity {
         }
         // A VPL without a uniform view (one that radiates nothing worth a ray, or any VPL of a
         // pass built without views) takes the general path, unless it is on a Phong lobe.
-        let uniform = pass.subset_uniform(subset);
+        let (uniform, phong_vpls) = (pass.subset_uniform(subset), pass.subset_phong(subset));
         let cpu = Avx2::detect();
         // Uniform VPLs' rows two at a time in 16 lanes where the CPU has AVX-512 and every
         // receiver is a diffuse lane (bitwise the same rows).
@@ -1112,12 +1112,12 @@ impl InstantRadiosity {
                     }
                     scalar
                 }
-                None => match self.phong_vpl(vpl) {
+                None => match phong_vpls.get(j - 1).and_then(Option::as_ref) {
                     // A VPL on a Phong lobe: its row in lanes too, but for the receivers that
                     // are not lanes.
                     Some(source) => {
                         lobe_contributions(
-                            LobeSource::Phong(&source),
+                            LobeSource::Phong(source),
                             &lanes,
                             phong.as_ref(),
                             self.bound,
@@ -1174,32 +1174,6 @@ impl InstantRadiosity {
             *s *= scale;
         }
         sums
-    }
-
-    /// `vpl` in the form whose rows the gather computes in lanes, where it is a surface VPL on a
-    /// connectable Phong lobe ([`LobeSplit::connectable_phong`]).
-    #[inline]
-    fn phong_vpl(&self, vpl: &Vpl) -> Option<PhongVpl> {
-        let VplKind::Surface { bsdf, wi } = vpl.kind else {
-            return None;
-        };
-        let lobe = self.split.connectable_phong(&bsdf)?;
-        let f = &vpl.frame;
-        Some(PhongVpl {
-            at: UniformVpl {
-                p: vpl.p,
-                n: f.n,
-                ng: vpl.ng,
-                radiated: Vec3::ZERO,
-                arrived: (wi.dot(vpl.ng), wi.dot(f.n)),
-                surface: true,
-            },
-            flux: vpl.flux,
-            lobe,
-            s: f.s,
-            t: f.t,
-            wi: f.to_local(wi),
-        })
     }
 
     /// min{G, b} for a bounded VPL contribution, with the bound asserted in debug builds. G is
@@ -1337,6 +1311,7 @@ mod tests {
         bounded_value, lane_mask, mask_of, uniform_contributions, uniform_geometry,
     };
     use super::*;
+    use crate::vpl::PhongVpl;
 
     #[test]
     fn bound_and_residual_partition_the_geometric_term() {
@@ -1750,7 +1725,7 @@ mod tests {
             }
             let phong = phong.expect("Phong receivers in every octet");
             for vpl in vpls.iter().chain(&phong_vpls) {
-                let (uniform, source) = (UniformVpl::of(vpl), ir.phong_vpl(vpl));
+                let (uniform, source) = (UniformVpl::of(vpl), PhongVpl::of(vpl, &ir.split));
                 let (x, row) = match (&uniform, &source) {
                     (Some(u), _) => (*u, LobeSource::Uniform(u)),
                     (None, Some(p)) => (p.at, LobeSource::Phong(p)),

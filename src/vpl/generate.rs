@@ -1,7 +1,7 @@
 //! Tracing the light paths of one pass into VPLs.
 
 use super::walk::{sample_emitter_vertex, walk_light_path, LightVertex};
-use super::{UniformVpl, Vpl, VplKind, VplPass};
+use super::{PhongVpl, UniformVpl, Vpl, VplKind, VplPass};
 use crate::integrator::{contributes, RayCounts};
 use crate::light::Light;
 use crate::material::LobeSplit;
@@ -102,6 +102,11 @@ pub fn generate_vpls(
         subset_start[s + 1] += subset_start[s];
     }
     let vpls: Vec<Vpl> = tagged.into_iter().map(|(_, v)| v).collect();
+    // Phong views only in a pass that has one (each is 160 bytes, more than the VPL itself).
+    let mut phong: Vec<Option<PhongVpl>> = vpls.iter().map(|v| PhongVpl::of(v, split)).collect();
+    if phong.iter().all(Option::is_none) {
+        phong = Vec::new();
+    }
     VplPass {
         // A VPL that radiates nothing worth a shadow ray gets no view: the gather then takes
         // its general path, which finds no term either, and the test is made here once per
@@ -110,6 +115,7 @@ pub fn generate_vpls(
             .iter()
             .map(|v| UniformVpl::of(v).filter(|u| contributes(u.radiated)))
             .collect(),
+        phong,
         vpls,
         subset_start,
         paths,

@@ -37,6 +37,8 @@ pub use walk::SAFETY_DEPTH;
 
 use crate::geometry::{offset_ray_origin, Frame};
 use crate::integrator::RayCounts;
+use crate::material::lobes::PhongLobe;
+use crate::material::LobeSplit;
 use glam::Vec3;
 
 impl Vpl {
@@ -165,6 +167,53 @@ impl UniformVpl {
     }
 }
 
+/// What the gather needs of a surface VPL on a connectable Phong lobe, whose rows it computes in
+/// lanes (`integrator::gather::lobe_contributions`): toward a receiver y it radiates
+/// α Φ ⊙ f_c(ω_o, ω_in), ω_o the direction from x to y. Computed once per pass
+/// ([`VplPass::phong`]), as [`UniformVpl`] is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PhongVpl {
+    /// Position, normals and the side its light arrived on (`radiated` unused).
+    pub at: UniformVpl,
+    /// α Φ.
+    pub flux: Vec3,
+    /// Its connectable part.
+    pub lobe: PhongLobe,
+    /// Its frame's first tangent (the normal is `at.n`).
+    pub s: Vec3,
+    /// Its frame's second tangent.
+    pub t: Vec3,
+    /// ω_in in that frame.
+    pub wi: Vec3,
+}
+
+impl PhongVpl {
+    /// `vpl`'s, when it is a surface VPL on a connectable Phong lobe
+    /// ([`LobeSplit::connectable_phong`]).
+    pub fn of(vpl: &Vpl, split: &LobeSplit) -> Option<Self> {
+        let VplKind::Surface { bsdf, wi } = vpl.kind else {
+            return None;
+        };
+        let lobe = split.connectable_phong(&bsdf)?;
+        let f = &vpl.frame;
+        Some(PhongVpl {
+            at: UniformVpl {
+                p: vpl.p,
+                n: f.n,
+                ng: vpl.ng,
+                radiated: Vec3::ZERO,
+                arrived: (wi.dot(vpl.ng), wi.dot(f.n)),
+                surface: true,
+            },
+            flux: vpl.flux,
+            lobe,
+            s: f.s,
+            t: f.t,
+            wi: f.to_local(wi),
+        })
+    }
+}
+
 /// The VPLs of one pass, grouped into interleaved subsets, plus the pass's caustic splats.
 #[derive(Debug, Default)]
 pub struct VplPass {
@@ -174,6 +223,9 @@ pub struct VplPass {
     /// nothing worth a shadow ray (a VPL without a view, or a pass built without them, is
     /// gathered by the general path: slower, the same estimate).
     pub uniform: Vec<Option<UniformVpl>>,
+    /// `PhongVpl::of` each of `vpls`, in the same order; empty where none has one (or for a pass
+    /// built without views).
+    pub phong: Vec<Option<PhongVpl>>,
     /// `subset_start[s]..subset_start[s + 1]` indexes subset `s` in `vpls`.
     pub subset_start: Vec<usize>,
     /// Light paths traced (N).
@@ -198,8 +250,19 @@ impl VplPass {
     /// The uniform views of subset `s`'s VPLs, in the order of [`VplPass::subset`]; empty when
     /// the pass has none.
     pub fn subset_uniform(&self, s: usize) -> &[Option<UniformVpl>] {
+        self.subset_of(&self.uniform, s)
+    }
+
+    /// The Phong views of subset `s`'s VPLs, in the order of [`VplPass::subset`]; empty when
+    /// the pass has none.
+    pub fn subset_phong(&self, s: usize) -> &[Option<PhongVpl>] {
+        self.subset_of(&self.phong, s)
+    }
+
+    /// Subset `s`'s part of `views`, one per VPL; empty where `views` does not cover it.
+    fn subset_of<'a, T>(&self, views: &'a [T], s: usize) -> &'a [T] {
         match (self.subset_start.get(s), self.subset_start.get(s + 1)) {
-            (Some(&a), Some(&b)) if b <= self.uniform.len() => &self.uniform[a..b],
+            (Some(&a), Some(&b)) if b <= views.len() => &views[a..b],
             _ => &[],
         }
     }
