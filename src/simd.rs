@@ -16,8 +16,10 @@
 //!
 //! `RADIANT_NO_AVX2=1` in the environment forces the baseline version (read once): for
 //! comparing the two, and as a way out should a CPU misreport its features.
-//! `RADIANT_NO_AVX512=1` keeps the AVX2 version but turns off the one AVX-512 form, the
-//! gather's pairs of rows ([`avx512`]), bitwise the same as the AVX2 rows.
+//! `RADIANT_NO_AVX512=1` keeps the AVX2 version but turns off the AVX-512 forms ([`avx512`]):
+//! the gather's pairs of uniform rows, and its rows of Phong lobes compiled for AVX-512 by
+//! [`with_avx512_if`] (their f64 cosines and powers 8 lanes per instruction, not 4); both are
+//! bitwise the same as the AVX2 rows.
 //!
 //! This module holds one of the crate's `unsafe` blocks outside [`crate::embree`]: the call
 //! into the trampoline, whose precondition (the CPU has the features) is checked right before
@@ -25,8 +27,9 @@
 //! the AVX2 form of a bounce block's Sobol' values (`sampling::sobol::avx2`, entered through
 //! [`crate::sampling::SampleStream::block8`] after the same check), and the gather's row and
 //! culling loops in AVX2 (`integrator::gather::avx2`, entered from `gather::uniform_row` and
-//! `ContributionTable::cull` after the same check), and its pairs of rows in AVX-512
-//! (`integrator::gather::avx512`, entered from `gather::uniform_row_pairs` after [`avx512`]).
+//! `ContributionTable::cull` after the same check), its pairs of rows in AVX-512
+//! (`integrator::gather::avx512`, entered from `gather::uniform_row_pairs` after [`avx512`]),
+//! and the call into [`with_avx512_if`]'s trampoline, after [`avx512`].
 #![allow(unsafe_code)]
 
 use std::sync::OnceLock;
@@ -40,8 +43,8 @@ pub fn avx2_fma() -> bool {
     })
 }
 
-/// Whether the CPU also runs AVX-512F and DQ (the gather's 16-lane rows,
-/// `integrator::gather::avx512`), and neither `RADIANT_NO_AVX512` nor `RADIANT_NO_AVX2` forces
+/// Whether the CPU also runs AVX-512F, DQ, VL and BW (the gather's 16-lane rows,
+/// `integrator::gather::avx512`, and [`with_avx512_if`]), and neither `RADIANT_NO_AVX512` nor `RADIANT_NO_AVX2` forces
 /// a narrower version. The rest of the AVX2 code stays as it is: only functions built for
 /// AVX-512 use it.
 pub fn avx512() -> bool {
@@ -56,6 +59,8 @@ pub fn avx512() -> bool {
 fn detected_avx512() -> bool {
     std::arch::is_x86_feature_detected!("avx512f")
         && std::arch::is_x86_feature_detected!("avx512dq")
+        && std::arch::is_x86_feature_detected!("avx512vl")
+        && std::arch::is_x86_feature_detected!("avx512bw")
 }
 
 #[cfg(not(target_arch = "x86_64"))]
@@ -94,6 +99,24 @@ pub fn with_avx2_fma<R>(f: impl FnOnce() -> R) -> R {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt")]
 unsafe fn avx2_fma_trampoline<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}
+
+/// `f()`, compiled for AVX-512 as well if `wide` and the CPU has it ([`avx512`]), else as the
+/// caller is compiled (call it from code already inside [`with_avx2_fma`]).
+#[inline(always)]
+pub fn with_avx512_if<R>(wide: bool, f: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    if wide && avx512() {
+        // SAFETY: `avx512` has checked every feature of the trampoline with CPUID.
+        return unsafe { avx512_trampoline(f) };
+    }
+    f()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,avx512f,avx512dq,avx512vl,avx512bw")]
+unsafe fn avx512_trampoline<R>(f: impl FnOnce() -> R) -> R {
     f()
 }
 

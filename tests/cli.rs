@@ -145,7 +145,8 @@ fn renders_are_bitwise_identical_for_any_thread_count() {
 
 /// The AVX2 code (the integrators' trampolines, the gather's and the Sobol' intrinsics) and the
 /// baseline x86-64 code it replaces render bitwise the same images, both integrators, on a
-/// diffuse scene and on one with a mirror and glass (`src/simd.rs`). On a CPU without AVX2 both
+/// diffuse scene, on one with a mirror and glass, and on one with Phong lobes (whose gather
+/// rows are AVX-512 code where the CPU has it) (`src/simd.rs`). On a CPU without AVX2 both
 /// renders take the baseline path, and the test says so.
 #[test]
 fn avx2_and_baseline_code_render_bitwise_the_same() {
@@ -155,7 +156,11 @@ fn avx2_and_baseline_code_render_bitwise_the_same() {
     if !avx2 {
         eprintln!("this CPU has no AVX2: both renders run the baseline code");
     }
-    for scene in ["cornell-box", "scenes/cornell-specular/scene.toml"] {
+    for scene in [
+        "cornell-box",
+        "scenes/cornell-specular/scene.toml",
+        "scenes/cornell-glossy/scene.toml",
+    ] {
         for integrator in ["ir", "path"] {
             let render = |name: &str, baseline: bool| {
                 let label = scene.replace('/', "-");

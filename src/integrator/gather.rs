@@ -23,6 +23,9 @@
 //! of n a polynomial power within 1e-11 of the `powf` the scalar lobe keeps). Before,
 //! such pairs were computed a receiver at a time, and on `scenes/cornell-glossy` the general
 //! path with its Phong lobes was 35 % of `ir`'s time (docs/performance.md, "Eighteenth round").
+//! Where the CPU has AVX-512, the gather's row loop is compiled for it whenever a row has a
+//! lobe (`crate::simd::with_avx512_if`), so the lobes' f64 stages run 8 lanes per instruction
+//! instead of 4: the same IEEE operations, bitwise the same rows (tested).
 
 use crate::material::fractional_power;
 use crate::material::lobes::PhongLobe;
@@ -408,10 +411,16 @@ fn phong_powers(
             base[l] *= base[l];
         }
     }
-    for l in 0..8 {
-        if fraction[l] > 0.0 {
-            power[l] *= fractional_power(cosine[l], fraction[l]);
+    // (Skipped where no lane has a fraction: the compiler runs the loop's polynomial in every
+    // lane and selects, so integer exponents would pay for it.)
+    if fraction.iter().any(|&f| f > 0.0) {
+        for l in 0..8 {
+            if fraction[l] > 0.0 {
+                power[l] *= fractional_power(cosine[l], fraction[l]);
+            }
         }
+    }
+    for l in 0..8 {
         if !positive[l] {
             power[l] = 0.0;
         }

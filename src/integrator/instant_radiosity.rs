@@ -1071,86 +1071,95 @@ impl InstantRadiosity {
         // receiver is a diffuse lane (bitwise the same rows).
         let pairs = Avx512::detect().filter(|_| scalar == 0 && phong.is_none());
         let (live_rows, value_rows, y_rows) = table.row_slices(vpls.len());
-        let mut j = 0;
-        while j < vpls.len() {
-            if let Some(wide) = pairs {
-                j += uniform_row_pairs(
-                    wide,
-                    uniform.get(j..).unwrap_or(&[]),
-                    &lanes,
-                    self.bound,
-                    &mut live_rows[j..],
-                    &mut value_rows[j..],
-                    &mut y_rows[j..],
-                );
-                if j >= vpls.len() {
-                    break;
-                }
-            }
-            let (vpl, live, value, y) = (
-                &vpls[j],
-                &mut live_rows[j],
-                &mut value_rows[j],
-                &mut y_rows[j],
-            );
-            j += 1;
-            let one_by_one = match uniform.get(j - 1).and_then(Option::as_ref) {
-                Some(u) => {
-                    match &phong {
-                        Some(phong) => {
-                            lobe_contributions(
-                                LobeSource::Uniform(u),
-                                &lanes,
-                                Some(phong),
-                                self.bound,
-                                live,
-                                value,
-                            );
-                            *y = row_luminance(live, value);
-                        }
-                        None => uniform_row(cpu, u, &lanes, self.bound, live, value, y),
-                    }
-                    scalar
-                }
-                None => match phong_vpls.get(j - 1).and_then(Option::as_ref) {
-                    // A VPL on a Phong lobe: its row in lanes too, but for the receivers that
-                    // are not lanes.
-                    Some(source) => {
-                        lobe_contributions(
-                            LobeSource::Phong(source),
+        // Rows of Phong lobes compiled for AVX-512 as well (f64 cosines and powers 8 lanes per
+        // instruction), bitwise the same.
+        let lobes = phong.is_some() || !phong_vpls.is_empty();
+        simd::with_avx512_if(
+            lobes,
+            #[inline(always)]
+            || {
+                let mut j = 0;
+                while j < vpls.len() {
+                    if let Some(wide) = pairs {
+                        j += uniform_row_pairs(
+                            wide,
+                            uniform.get(j..).unwrap_or(&[]),
                             &lanes,
-                            phong.as_ref(),
                             self.bound,
-                            live,
-                            value,
+                            &mut live_rows[j..],
+                            &mut value_rows[j..],
+                            &mut y_rows[j..],
                         );
-                        *y = row_luminance(live, value);
-                        scalar
+                        if j >= vpls.len() {
+                            break;
+                        }
                     }
-                    None => {
-                        *live = [0; LANES];
-                        every
+                    let (vpl, live, value, y) = (
+                        &vpls[j],
+                        &mut live_rows[j],
+                        &mut value_rows[j],
+                        &mut y_rows[j],
+                    );
+                    j += 1;
+                    let one_by_one = match uniform.get(j - 1).and_then(Option::as_ref) {
+                        Some(u) => {
+                            match &phong {
+                                Some(phong) => {
+                                    lobe_contributions(
+                                        LobeSource::Uniform(u),
+                                        &lanes,
+                                        Some(phong),
+                                        self.bound,
+                                        live,
+                                        value,
+                                    );
+                                    *y = row_luminance(live, value);
+                                }
+                                None => uniform_row(cpu, u, &lanes, self.bound, live, value, y),
+                            }
+                            scalar
+                        }
+                        None => match phong_vpls.get(j - 1).and_then(Option::as_ref) {
+                            // A VPL on a Phong lobe: its row in lanes too, but for the receivers that
+                            // are not lanes.
+                            Some(source) => {
+                                lobe_contributions(
+                                    LobeSource::Phong(source),
+                                    &lanes,
+                                    phong.as_ref(),
+                                    self.bound,
+                                    live,
+                                    value,
+                                );
+                                *y = row_luminance(live, value);
+                                scalar
+                            }
+                            None => {
+                                *live = [0; LANES];
+                                every
+                            }
+                        },
+                    };
+                    // Nothing computed one at a time: `uniform_row` or the lobe row wrote the row's
+                    // luminance. (A VPL of the general path never stops here: `every` has a bit, `any`
+                    // above.)
+                    if one_by_one == 0 {
+                        continue;
                     }
-                },
-            };
-            // Nothing computed one at a time: `uniform_row` or the lobe row wrote the row's
-            // luminance. (A VPL of the general path never stops here: `every` has a bit, `any`
-            // above.)
-            if one_by_one == 0 {
-                continue;
-            }
-            for lane in set_bits(one_by_one) {
-                let Some(r) = &receivers[lane] else { continue };
-                if let Some(c) = self.unoccluded_contribution(scene, vpl, r) {
-                    live[lane] = LIVE;
-                    value[0][lane] = c.x;
-                    value[1][lane] = c.y;
-                    value[2][lane] = c.z;
+                    for lane in set_bits(one_by_one) {
+                        let Some(r) = &receivers[lane] else { continue };
+                        if let Some(c) = self.unoccluded_contribution(scene, vpl, r) {
+                            live[lane] = LIVE;
+                            value[0][lane] = c.x;
+                            value[1][lane] = c.y;
+                            value[2][lane] = c.z;
+                        }
+                    }
+                    // The lanes computed one at a time change the row's luminance.
+                    *y = row_luminance(live, value);
                 }
-            }
-            // The lanes computed one at a time change the row's luminance.
-            *y = row_luminance(live, value);
-        }
+            },
+        );
         // ---- shadow-ray culling: weak contributions traced with probability p, weighted 1/p --
         if self.shadow_cull > 0.0 {
             table.cull(self.shadow_cull, cull_number);
@@ -1733,6 +1742,26 @@ mod tests {
                 };
                 let (mut live, mut value) = ([0; LANES], [[f32::NAN; LANES]; 3]);
                 lobe_contributions(row, &lanes, Some(&phong), ir.bound(), &mut live, &mut value);
+                // The same row compiled for AVX2 and for AVX-512 (the gather's form where the CPU
+                // has them): bitwise this baseline build's.
+                for wide in [false, true] {
+                    let (mut live_w, mut value_w) = ([0; LANES], [[f32::NAN; LANES]; 3]);
+                    crate::simd::with_avx2_fma(|| {
+                        crate::simd::with_avx512_if(
+                            wide,
+                            #[inline(always)]
+                            || {
+                                let (b, l, v) = (ir.bound(), &mut live_w, &mut value_w);
+                                lobe_contributions(row, &lanes, Some(&phong), b, l, v)
+                            },
+                        )
+                    });
+                    assert_eq!(
+                        (live_w, value_w.map(|v| v.map(f32::to_bits))),
+                        (live, value.map(|v| v.map(f32::to_bits))),
+                        "AVX-512: {wide}"
+                    );
+                }
                 let (mut live_d, mut value_d) = ([0; LANES], [[f32::NAN; LANES]; 3]);
                 uniform_contributions(&x, &lanes, ir.bound(), &mut live_d, &mut value_d);
                 for (l, (v, r)) in octet.iter().zip(&scalar).enumerate() {
