@@ -198,12 +198,23 @@ pub(crate) fn split_exponent(n: f32) -> Option<(u32, f64)> {
     })
 }
 
-/// 1/k! for k = 0 … 13: e^u to degree 13, below 7e-14 relative for u in [0, ln 2).
-const EXP_TAYLOR: [f64; 14] = {
-    let mut c = [1.0f64; 14];
+/// 1/k! for k = 0 … 10: e^u to degree 10, below 3e-13 relative for |u| ≤ ln 2 / 2.
+const EXP_TAYLOR: [f64; 11] = {
+    let mut c = [1.0f64; 11];
     let mut k = 1;
-    while k < 14 {
+    while k < 11 {
         c[k] = c[k - 1] / k as f64;
+        k += 1;
+    }
+    c
+};
+
+/// 1/(2k + 1) for k = 0 … 6: atanh(s)/s to s¹², the next term below 3e-13 for |s| ≤ 0.172.
+const ATANH_SERIES: [f64; 7] = {
+    let mut c = [1.0f64; 7];
+    let mut k = 1;
+    while k < 7 {
+        c[k] = 1.0 / (2 * k + 1) as f64;
         k += 1;
     }
     c
@@ -212,15 +223,41 @@ const EXP_TAYLOR: [f64; 14] = {
 /// 2⁵², whose f64 holds an integer below 2⁵² in its low mantissa bits.
 const TWO_52: f64 = (1u64 << 52) as f64;
 
+/// Σ_k c_k z^k by Estrin's scheme: pairs c_{2i} + c_{2i+1} z, then pairs of pairs with z², …
+/// The same sum as Horner's rule to rounding, but its dependent chain is about log₂ of the
+/// degree long instead of the degree. The gather runs [`fractional_power`] in every lane of
+/// every row with a lobe, and as two chains of 13 dependent multiply-adds (Horner's rule, to
+/// degree 13 in both series) its adds waited on each other: on a glossy scene with non-integer
+/// exponents they were the hottest instructions of `ir`'s row loop (docs/performance.md,
+/// "Nineteenth round").
+#[inline(always)]
+fn estrin<const N: usize>(c: &[f64; N], z: f64) -> f64 {
+    // N ≤ 16: four levels of pairing.
+    let mut terms = [0.0f64; 16];
+    terms[..N].copy_from_slice(c);
+    let mut n = N;
+    let mut power = z;
+    while n > 1 {
+        for i in 0..n.div_ceil(2) {
+            let high = if 2 * i + 1 < n { terms[2 * i + 1] } else { 0.0 };
+            terms[i] = terms[2 * i] + high * power;
+        }
+        n = n.div_ceil(2);
+        power *= power;
+    }
+    terms[0]
+}
+
 /// x^f for x in (0, 1] and f in [0, 1): 2^(f log₂ x) in plain f64 operations, no libm, so the
 /// gather's lanes raise to a non-integer Phong exponent without a call (the AVX2 build runs it
-/// 4 lanes wide); relative error below 1e-11 (tested against `powf`, which [`power`] keeps for
-/// one value at a time); 0 where x is below the smallest normal f64 or the power is.
+/// 4 lanes wide, AVX-512 8); relative error below 1e-11 (tested against `powf`, which [`power`]
+/// keeps for one value at a time); 0 where x is below the smallest normal f64 or the power is.
 ///
 /// log₂ x = e + log₂ m with x = m 2^e, m in [√½, √2), and log₂ m = (2/ln 2) atanh s,
-/// s = (m − 1)/(m + 1), |s| ≤ 0.172, by its odd series to s¹³ (the next term is below 3e-13);
-/// 2^t = 2^k e^(r ln 2), k = ⌊t⌋, r = t − k in [0, 1), by [`EXP_TAYLOR`]. The integers move
-/// between f64 and the exponent field by the bits of 2⁵² + i, so no lane leaves the vector unit.
+/// s = (m − 1)/(m + 1), |s| ≤ 0.172, by its odd series to s¹³ ([`ATANH_SERIES`]);
+/// 2^t = 2^k e^(r ln 2), k = ⌊t + ½⌋, r = t − k in [−½, ½), by [`EXP_TAYLOR`]; both sums by
+/// [`estrin`]. The integers move between f64 and the exponent field by the bits of 2⁵² + i, so
+/// no lane leaves the vector unit.
 #[inline(always)]
 pub(crate) fn fractional_power(x: f64, f: f64) -> f64 {
     let bits = x.to_bits();
@@ -231,19 +268,11 @@ pub(crate) fn fractional_power(x: f64, f: f64) -> f64 {
     let biased = f64::from_bits(TWO_52.to_bits() | (bits >> 52)) - TWO_52;
     let e = biased - 1023.0 + if high { 1.0 } else { 0.0 };
     let s = (m - 1.0) / (m + 1.0);
-    let s2 = s * s;
-    let mut series = 1.0 / 13.0;
-    for k in (0..6).rev() {
-        series = series * s2 + 1.0 / (2 * k + 1) as f64;
-    }
+    let series = estrin(&ATANH_SERIES, s * s);
     let log2 = e + (2.0 / std::f64::consts::LN_2) * (s * series);
     let t = f * log2;
-    let k = t.floor();
-    let u = (t - k) * std::f64::consts::LN_2;
-    let mut exp = EXP_TAYLOR[13];
-    for c in EXP_TAYLOR[..13].iter().rev() {
-        exp = exp * u + c;
-    }
+    let k = (t + 0.5).floor();
+    let exp = estrin(&EXP_TAYLOR, (t - k) * std::f64::consts::LN_2);
     // 2^k from k + 1023 in the exponent field (k ≥ −1022; below, the power is 0).
     let scale = f64::from_bits(((k + 1023.0) + TWO_52).to_bits() << 52);
     if x >= f64::MIN_POSITIVE && k >= -1022.0 {
