@@ -580,6 +580,7 @@ fn camera_octet(
     #[inline(always)]
     fn lane(sampler: &Sampler, camera: &Camera, x: u32, y: u32, index: u32) -> (SampleStream, Ray) {
         let mut stream = sampler.pixel_sample(x, y, index);
+        stream.prefetch_first_bounce();
         stream.seek(dim::FILM);
         let film_point = Vec2::new(x as f32, y as f32) + stream.next_2d();
         (stream, camera.generate_ray(film_point))

@@ -324,6 +324,17 @@ impl SampleStream {
         None
     }
 
+    /// Asks the CPU to bring the memory of the first bounce block's values (dimensions
+    /// `bounce(0) ..`) into cache now, so that they are there when the path's first vertex
+    /// reads them (after the camera ray has been traced): the `sobol` sampler's four byte-table
+    /// rows of this sample's shuffled index. A hint only; no value changes.
+    #[inline(always)]
+    pub fn prefetch_first_bounce(&self) {
+        if let Generator::Sobol(g) = &self.generator {
+            g.prefetch(dimensions::bounce(0));
+        }
+    }
+
     /// Next two values, as a point in [0, 1)².
     #[inline]
     pub fn next_2d(&mut self) -> Vec2 {

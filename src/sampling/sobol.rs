@@ -222,10 +222,30 @@ fn reversed_sobol(index: u32, dimension: usize) -> u32 {
         // Dimension 0 is rev(i): its reversal is the index itself.
         return index;
     }
+    if dimension == 1 {
+        return reversed_sobol_1(index);
+    }
     let [t0, t1, t2, t3] = &REVERSED_BYTE_TABLES.0;
     let [b0, b1, b2, b3] = index.to_le_bytes();
     (t0[b0 as usize][dimension] ^ t1[b1 as usize][dimension])
         ^ (t2[b2 as usize][dimension] ^ t3[b3 as usize][dimension])
+}
+
+/// `rev(sobol(index, 1))` without the tables. Dimension 1's columns are the rows of Pascal's
+/// triangle mod 2 (s = 1, a = 0, m₁ = 1: v_k = v_{k−1} ⊕ v_{k−1}/2), so by Lucas's theorem bit b
+/// of the reversed value is the XOR of the index bits a whose binary digits include b's (b ⊆ a):
+/// the superset transform over GF(2), five masked shift-XORs. Why: the camera ray's film point
+/// reads dimensions 0 and 1 of every sample, and dimension 1 was its only table lookups, four
+/// rows of a random shuffled index (docs/performance.md, "Nineteenth round").
+#[inline(always)]
+fn reversed_sobol_1(index: u32) -> u32 {
+    let mut x = index;
+    x ^= (x >> 1) & 0x5555_5555;
+    x ^= (x >> 2) & 0x3333_3333;
+    x ^= (x >> 4) & 0x0f0f_0f0f;
+    x ^= (x >> 8) & 0x00ff_00ff;
+    x ^= (x >> 16) & 0x0000_ffff;
+    x
 }
 
 /// Tag hashed with the key to seed the index shuffle (any constant distinct from dimensions).
@@ -298,6 +318,29 @@ impl SobolStream {
         ))
     }
 
+    /// Prefetches the cache lines of the byte tables that `dimension` (a true Sobol' one, above
+    /// 1) reads for this stream's shuffled index: one line in each of the four tables, which
+    /// also holds the seven dimensions after it up to the line's end. The rows of a random
+    /// index are rarely in the first-level cache, and a sample's first lookup waited for them
+    /// (docs/performance.md, "Nineteenth round").
+    #[inline(always)]
+    pub(crate) fn prefetch(&self, dimension: u32) {
+        #[cfg(target_arch = "x86_64")]
+        if (2..SOBOL_DIMENSIONS).contains(&dimension) {
+            let bytes = self.shuffled_index.to_le_bytes();
+            for (table, byte) in REVERSED_BYTE_TABLES.0.iter().zip(bytes) {
+                let line: *const u32 = &table[byte as usize][dimension as usize];
+                // SAFETY: a prefetch reads nothing and cannot fault; the address is in the table.
+                #[allow(unsafe_code)]
+                unsafe {
+                    std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                        line.cast(),
+                    )
+                };
+            }
+        }
+    }
+
     /// Value of dimension `dimension`: a true Sobol' dimension, or a padded one.
     #[inline]
     pub(crate) fn sample(&self, dimension: u32) -> f32 {
@@ -322,6 +365,18 @@ mod tests {
             .collect();
         assert_eq!(x, [0.0, 0.5, 0.75, 0.25, 0.625, 0.125, 0.375, 0.875]);
         assert_eq!(sobol(3, SOBOL_DIMENSIONS), None);
+    }
+
+    #[test]
+    fn dimension_one_by_its_transform_is_the_definition() {
+        // Every index below 2^16, and then the high bits.
+        for i in (0..1u32 << 16).chain((0..1u32 << 16).map(|k| k.wrapping_mul(0x9e37_79b9))) {
+            assert_eq!(
+                reversed_sobol_1(i),
+                sobol_unchecked(i, 1).reverse_bits(),
+                "i={i:#x}"
+            );
+        }
     }
 
     #[test]
