@@ -19,17 +19,17 @@
 //! Where either end has a connectable Phong lobe (a glossy receiver, or a VPL on a glossy
 //! surface), f = ρ/π + k_s (n+2)/(2π) cos^n α replaces ρ/π at that end, and
 //! [`lobe_contributions`] computes the row in lanes too, in the operations of
-//! [`crate::material::Glossy::eval`] (cos^n α in f64: squarings for ⌊n⌋, and for a fraction
-//! of n a polynomial power within 1e-11 of the `powf` the scalar lobe keeps). Before,
+//! [`crate::material::Glossy::eval`] (cos^n α in f64: squarings for an integer n, and for
+//! another a polynomial power within 1e-11 of the `powf` the scalar lobe keeps). Before,
 //! such pairs were computed a receiver at a time, and on `scenes/cornell-glossy` the general
 //! path with its Phong lobes was 35 % of `ir`'s time (docs/performance.md, "Eighteenth round").
 //! Where the CPU has AVX-512, the gather's row loop is compiled for it whenever a row has a
 //! lobe (`crate::simd::with_avx512_if`), so the lobes' f64 stages run 8 lanes per instruction
 //! instead of 4: the same IEEE operations, bitwise the same rows (tested).
 
-use crate::material::fractional_power;
 use crate::material::lobes::PhongLobe;
 use crate::material::luminance;
+use crate::material::power_by_logarithm;
 #[cfg(target_arch = "x86_64")]
 mod avx2;
 #[cfg(target_arch = "x86_64")]
@@ -248,7 +248,7 @@ pub(super) struct PhongLanes {
     /// The frame's tangents (its normal is the shading normal of [`ReceiverLanes`]).
     pub s: [[f32; 8]; 3],
     pub t: [[f32; 8]; 3],
-    /// Squarings that raise every lane's cosine to its n: the bits of the largest n.
+    /// Squarings that raise every lane with an integer n to its n: the bits of the largest.
     pub squarings: u32,
 }
 
@@ -268,9 +268,7 @@ impl PhongLanes {
         }
         self.scale[l] = lobe.scale;
         (self.exponent[l], self.fraction[l]) = lobe.exponent;
-        self.squarings = self
-            .squarings
-            .max(u32::BITS - lobe.exponent.0.leading_zeros());
+        self.squarings = self.squarings.max(squarings(lobe.exponent));
     }
 }
 
@@ -294,12 +292,12 @@ pub(super) enum LobeSource<'a> {
 /// the uniform VPL's `radiated`. Each lobe takes the operations of
 /// [`crate::material::Glossy::eval`] for its local directions, in the same order, so the same
 /// bits for an integer n (its reflection onto the upper side changes signs only, which no
-/// product or sum here sees; cos α ≤ 0 gives the lobe 0), and for a fraction of n within 1e-11
-/// of its `powf`. A diffuse lane's f is ρ/π + 0 where other lanes have lobes: bitwise its
+/// product or sum here sees; cos α ≤ 0 gives the lobe 0), and for another n within 1e-11 of
+/// its `powf`. A diffuse lane's f is ρ/π + 0 where other lanes have lobes: bitwise its
 /// [`uniform_contributions`] value, so a receiver's contributions do not depend on its
-/// neighbours. In stages over the lanes (geometry, cosines, squarings, values), each a loop the
-/// AVX2 build runs 8 wide; the squarings are one loop for all lanes, as many as the largest n
-/// has bits (a bit of 0 multiplies nothing, so a lane's product is that of its own n).
+/// neighbours. In stages over the lanes (geometry, cosines, powers, values), each a loop the
+/// AVX2 build runs 8 wide; the squarings are one loop for all lanes, as many as the largest
+/// integer n has bits (a bit of 0 multiplies nothing, so a lane's product is that of its own n).
 #[inline(always)]
 pub(super) fn lobe_contributions(
     vpl: LobeSource<'_>,
@@ -355,8 +353,12 @@ pub(super) fn lobe_contributions(
         }
         let lobe = &source.lobe;
         let (whole, fraction) = ([lobe.exponent.0; 8], [lobe.exponent.1; 8]);
-        let squarings = u32::BITS - lobe.exponent.0.leading_zeros();
-        let power = phong_powers(cosine, positive, (&whole, &fraction), squarings);
+        let power = phong_powers(
+            cosine,
+            positive,
+            (&whole, &fraction),
+            squarings(lobe.exponent),
+        );
         for l in 0..8 {
             let f_x = phong_value(
                 lobe.kd_pi.to_array(),
@@ -390,11 +392,25 @@ fn phong_cosine(wo: [f32; 3], wi: [f32; 3]) -> (f64, bool) {
     (cosine, dot > 0.0)
 }
 
+/// Squarings that raise a cosine to the exponent (⌊n⌋, n − ⌊n⌋) in [`phong_powers`]: the bits of
+/// an integer n, none for another (its power is [`power_by_logarithm`]'s).
+#[inline(always)]
+fn squarings((whole, fraction): (u32, f64)) -> u32 {
+    if fraction > 0.0 {
+        0
+    } else {
+        u32::BITS - whole.leading_zeros()
+    }
+}
+
 /// cos^n α of each lane (n = `exponent.0[l]` + `exponent.1[l]`, ⌊n⌋ and n − ⌊n⌋), 0 where the
-/// cosine is not positive, in the steps of [`crate::material::Glossy`]'s power: `squarings`
-/// rounds of squaring every lane's base, a lane's product taking the base where its ⌊n⌋ has the
-/// round's bit (its squarings' products, in their order), then times the cosine to the fraction
-/// where there is one.
+/// cosine is not positive. For an integer n in the steps of [`crate::material::Glossy`]'s
+/// power: `squarings` rounds of squaring every lane's base, a lane's product taking the base
+/// where its n has the round's bit (its squarings' products, in their order). For another n,
+/// [`power_by_logarithm`] of the whole n, where the lobe's `powf` would be: no squarings, which
+/// took as long as the logarithm (docs/performance.md, "Nineteenth round"). Each form runs
+/// only where some lane needs it: the compiler computes a loop's every branch in every lane
+/// and selects.
 #[inline(always)]
 fn phong_powers(
     cosine: [f64; 8],
@@ -411,12 +427,10 @@ fn phong_powers(
             base[l] *= base[l];
         }
     }
-    // (Skipped where no lane has a fraction: the compiler runs the loop's polynomial in every
-    // lane and selects, so integer exponents would pay for it.)
     if fraction.iter().any(|&f| f > 0.0) {
         for l in 0..8 {
             if fraction[l] > 0.0 {
-                power[l] *= fractional_power(cosine[l], fraction[l]);
+                power[l] = power_by_logarithm(cosine[l], f64::from(exponent[l]) + fraction[l]);
             }
         }
     }

@@ -1793,7 +1793,7 @@ mod tests {
                         (geometry.exists && contributes(radiated) && contributes(f) && worth)
                             .then(|| c.into());
                     // Bitwise where every exponent is an integer (the same squarings); else
-                    // the lanes' x^(n − ⌊n⌋) is within 1e-11 of `Glossy::eval`'s `powf`, and a
+                    // the lanes' 2^(n log₂ x) is within 1e-11 of `Glossy::eval`'s `powf`, and a
                     // lobe rounded to f32 may differ by an ulp (1.2e-7) at each end.
                     let integers = receiver_lobe.is_none_or(|g| g.exponent.fract() == 0.0)
                         && (source.is_none() || vpl_lobe.exponent.fract() == 0.0);

@@ -91,7 +91,7 @@ impl Glossy {
     }
 
     /// n as ⌊n⌋ and n − ⌊n⌋ (see [`split_exponent`]): the form in which the gather's lanes
-    /// raise cos α to n, as [`Glossy::eval`]'s squarings do for an integer n.
+    /// tell an integer n, which they square as [`Glossy::eval`] does, from another.
     #[inline]
     pub(crate) fn split_exponent(&self) -> Option<(u32, f64)> {
         split_exponent(self.exponent)
@@ -169,8 +169,8 @@ const SQUARING_EXPONENTS: f32 = (1 << 20) as f32;
 /// grows 2^k-fold, so the relative error is at most about 2n·2⁻⁵³: 2e-12 at n = 1e4, far below
 /// f32's 6e-8 (the test below compares with `powf`). For a non-integer n (glTF's
 /// Ns = 2/α² − 2 almost never is an integer) one `powf` is the fastest scalar form:
-/// [`fractional_power`], which the lanes use for x^(n − ⌊n⌋), took a render of `path`
-/// 1.02 → 1.21 s (its polynomials' latency).
+/// [`power_by_logarithm`], which the lanes use for a non-integer n, took a render of `path`
+/// 1.02 → 1.21 s (its polynomials' latency, when they were summed by Horner's rule).
 #[inline]
 fn power(x: f64, n: f32) -> f64 {
     let mut bits = match split_exponent(n) {
@@ -189,7 +189,7 @@ fn power(x: f64, n: f32) -> f64 {
 }
 
 /// n as ⌊n⌋ and n − ⌊n⌋ (exact in f32), up to [`SQUARING_EXPONENTS`]: where [`power`] squares
-/// (a fraction of 0) and the gather's lanes raise to it without `powf`.
+/// (a fraction of 0) and the gather's lanes raise to n without `powf`.
 #[inline]
 pub(crate) fn split_exponent(n: f32) -> Option<(u32, f64)> {
     (0.0..=SQUARING_EXPONENTS).contains(&n).then(|| {
@@ -209,11 +209,12 @@ const EXP_TAYLOR: [f64; 11] = {
     c
 };
 
-/// 1/(2k + 1) for k = 0 … 6: atanh(s)/s to s¹², the next term below 3e-13 for |s| ≤ 0.172.
-const ATANH_SERIES: [f64; 7] = {
-    let mut c = [1.0f64; 7];
+/// 1/(2k + 1) for k = 0 … 9: atanh(s)/s to s¹⁸, the next term below 3e-17 of it for
+/// |s| ≤ 0.172, so that n log₂ x stays accurate to its last bits for an exponent n of 10⁶.
+const ATANH_SERIES: [f64; 10] = {
+    let mut c = [1.0f64; 10];
     let mut k = 1;
-    while k < 7 {
+    while k < 10 {
         c[k] = 1.0 / (2 * k + 1) as f64;
         k += 1;
     }
@@ -225,7 +226,7 @@ const TWO_52: f64 = (1u64 << 52) as f64;
 
 /// Σ_k c_k z^k by Estrin's scheme: pairs c_{2i} + c_{2i+1} z, then pairs of pairs with z², …
 /// The same sum as Horner's rule to rounding, but its dependent chain is about log₂ of the
-/// degree long instead of the degree. The gather runs [`fractional_power`] in every lane of
+/// degree long instead of the degree. The gather runs [`power_by_logarithm`] in every lane of
 /// every row with a lobe, and as two chains of 13 dependent multiply-adds (Horner's rule, to
 /// degree 13 in both series) its adds waited on each other: on a glossy scene with non-integer
 /// exponents they were the hottest instructions of `ir`'s row loop (docs/performance.md,
@@ -248,18 +249,21 @@ fn estrin<const N: usize>(c: &[f64; N], z: f64) -> f64 {
     terms[0]
 }
 
-/// x^f for x in (0, 1] and f in [0, 1): 2^(f log₂ x) in plain f64 operations, no libm, so the
+/// x^n for x in (0, 1] and n ≥ 0: 2^(n log₂ x) in plain f64 operations, no libm, so the
 /// gather's lanes raise to a non-integer Phong exponent without a call (the AVX2 build runs it
-/// 4 lanes wide, AVX-512 8); relative error below 1e-11 (tested against `powf`, which [`power`]
-/// keeps for one value at a time); 0 where x is below the smallest normal f64 or the power is.
+/// 4 lanes wide, AVX-512 8) and without the squarings of ⌊n⌋; relative error below 1e-11 for
+/// n up to 2²⁰ (tested against `powf`, which [`power`] keeps for one value at a time); 0 where
+/// x is below the smallest normal f64 or the power is.
 ///
 /// log₂ x = e + log₂ m with x = m 2^e, m in [√½, √2), and log₂ m = (2/ln 2) atanh s,
-/// s = (m − 1)/(m + 1), |s| ≤ 0.172, by its odd series to s¹³ ([`ATANH_SERIES`]);
-/// 2^t = 2^k e^(r ln 2), k = ⌊t + ½⌋, r = t − k in [−½, ½), by [`EXP_TAYLOR`]; both sums by
+/// s = (m − 1)/(m + 1), |s| ≤ 0.172, by its odd series to s¹⁹ ([`ATANH_SERIES`]), accurate
+/// relative to log₂ m, so that t = n log₂ x keeps its relative precision however large n is
+/// (an error ε in log₂ x is an error n·ε in t: to s¹³, enough for n < 1, it was 1e-10 at
+/// n = 2000); 2^t = 2^k e^(r ln 2), k = ⌊t + ½⌋, r = t − k in [−½, ½), by [`EXP_TAYLOR`]; both sums by
 /// [`estrin`]. The integers move between f64 and the exponent field by the bits of 2⁵² + i, so
 /// no lane leaves the vector unit.
 #[inline(always)]
-pub(crate) fn fractional_power(x: f64, f: f64) -> f64 {
+pub(crate) fn power_by_logarithm(x: f64, n: f64) -> f64 {
     let bits = x.to_bits();
     let mantissa = f64::from_bits((bits & ((1u64 << 52) - 1)) | (1023u64 << 52));
     let high = mantissa > std::f64::consts::SQRT_2;
@@ -270,7 +274,7 @@ pub(crate) fn fractional_power(x: f64, f: f64) -> f64 {
     let s = (m - 1.0) / (m + 1.0);
     let series = estrin(&ATANH_SERIES, s * s);
     let log2 = e + (2.0 / std::f64::consts::LN_2) * (s * series);
-    let t = f * log2;
+    let t = n * log2;
     let k = (t + 0.5).floor();
     let exp = estrin(&EXP_TAYLOR, (t - k) * std::f64::consts::LN_2);
     // 2^k from k + 1023 in the exponent field (k ≥ −1022; below, the power is 0).
@@ -315,26 +319,39 @@ mod power_tests {
     }
 
     #[test]
-    fn fractional_powers_agree_with_powf() {
+    fn powers_by_logarithm_agree_with_powf() {
+        use super::power_by_logarithm;
         let mut rng = SplitMix64::new(5);
         let mut next = || rng.next_f64();
-        for i in 0..200_000 {
-            // x log-uniform over (1e-300, 1], and near 1; f over [0, 1).
+        for i in 0..300_000 {
+            // x log-uniform over (1e-300, 1], and near 1, where a sharp lobe lives; n a fraction,
+            // up to 10⁴, and up to 2²⁰ (the exponents the lanes take).
             let x = if i % 2 == 0 {
                 10f64.powf(-300.0 * next())
             } else {
                 1.0 - next() * 1e-6
             };
-            let f = next();
-            let (got, want) = (super::fractional_power(x, f), x.powf(f));
-            assert!(
-                ((got - want) / want).abs() <= 1e-11,
-                "{x}^{f}: {got} against powf's {want}"
-            );
+            let (n, bound) = match i % 3 {
+                0 => (next(), 1e-11),
+                1 => (1e4 * next(), 1e-11),
+                _ => ((1u32 << 20) as f64 * next(), 1e-11),
+            };
+            let (got, want) = (power_by_logarithm(x, n), x.powf(n));
+            if want > 1e-300 {
+                assert!(
+                    ((got - want) / want).abs() <= bound,
+                    "{x}^{n}: {got} against powf's {want}"
+                );
+            } else {
+                assert!(got <= 1e-290, "{x}^{n}: {got} against powf's {want}");
+            }
         }
-        assert_eq!(super::fractional_power(1.0, 0.75), 1.0);
-        assert_eq!(super::fractional_power(0.25, 0.5), 0.5);
-        assert_eq!(super::fractional_power(1e-310, 0.5), 0.0);
-        assert_eq!(super::fractional_power(f64::MIN_POSITIVE, 0.0), 1.0);
+        assert_eq!(power_by_logarithm(1.0, 0.75), 1.0);
+        assert_eq!(power_by_logarithm(1.0, 1e6), 1.0);
+        assert_eq!(power_by_logarithm(0.25, 0.5), 0.5);
+        assert_eq!(power_by_logarithm(0.5, 20.0), 0.5f64.powi(20));
+        assert_eq!(power_by_logarithm(1e-310, 0.5), 0.0);
+        assert_eq!(power_by_logarithm(0.5, 2000.0), 0.0);
+        assert_eq!(power_by_logarithm(f64::MIN_POSITIVE, 0.0), 1.0);
     }
 }

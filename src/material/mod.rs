@@ -129,7 +129,7 @@ mod tests;
 
 pub use dielectric::Dielectric;
 pub use diffuse::Diffuse;
-pub(crate) use glossy::fractional_power;
+pub(crate) use glossy::power_by_logarithm;
 pub use glossy::Glossy;
 pub use lobes::{LobeSample, LobeSplit};
 pub use mirror::Mirror;
