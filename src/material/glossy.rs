@@ -110,7 +110,10 @@ impl Glossy {
         p_d * square_to_cosine_hemisphere_pdf(wi) + (1.0 - p_d) * lobe as f32
     }
 
-    /// `wi` from the lobe `u_lobe` picks; weight `f·|cos θi|/pdf` with the mixture pdf.
+    /// `wi` from the lobe `u_lobe` picks; weight `f·|cos θi|/pdf` with the mixture pdf. Always
+    /// inlined, as [`super::Bsdf::sample`] is: out of line it ran its baseline x86-64 build
+    /// (3.2 % of `path`'s time on a glossy box in perf, docs/performance.md "Nineteenth round").
+    #[inline(always)]
     pub fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
         let side = wo.z.signum();
         let wo_up = Vec3::new(wo.x, wo.y, wo.z.abs());
