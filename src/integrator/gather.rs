@@ -23,6 +23,10 @@
 //! another a polynomial power within 1e-11 of the `powf` the scalar lobe keeps). Before,
 //! such pairs were computed a receiver at a time, and on `scenes/cornell-glossy` the general
 //! path with its Phong lobes was 35 % of `ir`'s time (docs/performance.md, "Eighteenth round").
+//! An emitter VPL of a point or spot light ([`DeltaVpl`]: no cosine at x, G unbounded) is a
+//! lane row too, through the same function ([`delta_geometry`]) as the general path's for a
+//! diffuse receiver; before, such rows were computed a receiver at a time (4 % of `ir`'s time
+//! in a point-lit Cornell box).
 //! Where the CPU has AVX-512, the gather's row loop is compiled for it whenever a row has a
 //! lobe (`crate::simd::with_avx512_if`), so the lobes' f64 stages run 8 lanes per instruction
 //! instead of 4: the same IEEE operations, bitwise the same rows (tested).
@@ -207,6 +211,57 @@ pub(super) fn bounded_value(radiated: Vec3, f: [f32; 3], g: f32) -> (bool, [f32;
     (!finite | (max > 0.0), c)
 }
 
+/// An emitter VPL of a point or spot light: no surface, so no cosine at x and G is not bounded
+/// (its clamped-away energy could not be added back: no residual ray can hit a point). Its
+/// value at a receiver y is I(−ω) Φ f |cos θ_y| / ‖x − y‖² with I the light's
+/// [`crate::light::Light::emitted_toward`].
+#[derive(Clone, Copy, Debug)]
+pub(super) struct DeltaVpl {
+    /// Position.
+    pub p: Vec3,
+    /// The VPL's flux weight Φ.
+    pub flux: Vec3,
+    /// The light it sits on (point or spot).
+    pub light: crate::light::Light,
+}
+
+impl DeltaVpl {
+    /// The view of `vpl` if it is an emitter VPL of a point or spot light in `lights`.
+    #[inline(always)]
+    pub fn of(vpl: &crate::vpl::Vpl, lights: &[crate::light::Light]) -> Option<DeltaVpl> {
+        match vpl.kind {
+            crate::vpl::VplKind::Emitter { light, delta: true } => Some(DeltaVpl {
+                p: vpl.p,
+                flux: vpl.flux,
+                light: *lights.get(light as usize)?,
+            }),
+            _ => None,
+        }
+    }
+}
+
+/// The [`Geometry`] of delta VPL `x` and receiver y (g = |cos θ_y| / ‖d‖², unbounded; `exists`
+/// where d ≠ 0, y is seen from the side x is on and reflects toward x), and what x radiates
+/// toward y, Φ ⊙ I(−ω). In the operations of the general per-receiver path it replaced (the
+/// unit ω = d/‖d‖ first, the side tests on ω), which now calls it too: the lanes and that path
+/// give the same bits.
+#[inline(always)]
+pub(super) fn delta_geometry(x: &DeltaVpl, y: &ReceiverPoint) -> (Geometry, Vec3) {
+    let d = x.p - Vec3::from_array(y.p);
+    let d2 = d.length_squared();
+    let w = d / d2.sqrt();
+    let seen_side = !(w.dot(Vec3::from_array(y.ng)) * y.side <= 0.0);
+    let cos_y = w.dot(Vec3::from_array(y.ns));
+    let reflects = cos_y * y.wo_z > 0.0;
+    let radiated = x.flux * x.light.emitted_toward(x.p, -w);
+    let geometry = Geometry {
+        exists: (d2 > 0.0) & seen_side & reflects,
+        g: 1.0f32.abs() * cos_y.abs() / d2,
+        d: d.to_array(),
+    };
+    (geometry, radiated)
+}
+
 /// [`uniform_contribution`] of `vpl` at the active lanes of `r`, bound `b`, into one row of
 /// the table: `live[l]` set when lane l's contribution exists and is worth a shadow ray, `value`
 /// its c (written in place, rather than a 104-byte row returned and copied into the table).
@@ -279,6 +334,8 @@ pub(super) enum LobeSource<'a> {
     Uniform(&'a UniformVpl),
     /// One on a connectable Phong lobe.
     Phong(&'a PhongVpl),
+    /// One of a point or spot light.
+    Delta(&'a DeltaVpl),
 }
 
 /// The contributions of a VPL at receivers where either end may have a connectable Phong lobe:
@@ -307,17 +364,34 @@ pub(super) fn lobe_contributions(
     live: &mut LaneMask,
     value: &mut [[f32; 8]; 3],
 ) {
-    let (x, source) = match vpl {
-        LobeSource::Uniform(u) => (*u, None),
-        LobeSource::Phong(p) => (p.at, Some(p)),
-    };
     let (mut exists, mut g, mut d) = ([0u32; 8], [0.0f32; 8], [[0.0f32; 3]; 8]);
-    for l in 0..8 {
-        let geometry = uniform_geometry(&x, &r.point(l), b);
-        exists[l] = mask_of(geometry.exists);
-        g[l] = geometry.g;
-        d[l] = geometry.d;
-    }
+    // u at the VPL: a uniform VPL's `radiated`, else filled below.
+    let mut radiated = [Vec3::ZERO; 8];
+    let source = match vpl {
+        LobeSource::Uniform(x) | LobeSource::Phong(PhongVpl { at: x, .. }) => {
+            for l in 0..8 {
+                let geometry = uniform_geometry(x, &r.point(l), b);
+                exists[l] = mask_of(geometry.exists);
+                g[l] = geometry.g;
+                d[l] = geometry.d;
+            }
+            radiated = [x.radiated; 8];
+            match vpl {
+                LobeSource::Phong(p) => Some(p),
+                _ => None,
+            }
+        }
+        LobeSource::Delta(x) => {
+            for l in 0..8 {
+                let (geometry, u) = delta_geometry(x, &r.point(l));
+                exists[l] = mask_of(geometry.exists);
+                g[l] = geometry.g;
+                d[l] = geometry.d;
+                radiated[l] = u;
+            }
+            None
+        }
+    };
     // f at the receivers (a loop, not `std::array::from_fn`: its closure can stay out of line,
     // in baseline code).
     let mut f = [[0.0f32; 3]; 8];
@@ -340,11 +414,10 @@ pub(super) fn lobe_contributions(
             f[l] = phong_value(f[l], ks, phong.scale[l], power[l]);
         }
     }
-    // u at the VPL.
-    let mut radiated = [x.radiated; 8];
+    // u at a Phong VPL.
     if let Some(source) = source {
         let (mut cosine, mut positive) = ([0.0f64; 8], [false; 8]);
-        let (s, t, n, wi) = (source.s, source.t, x.n, source.wi.to_array());
+        let (s, t, n, wi) = (source.s, source.t, source.at.n, source.wi.to_array());
         for l in 0..8 {
             // −d in x's frame.
             let [dx, dy, dz] = d[l].map(|v| -v);

@@ -96,9 +96,9 @@
 //! A render bounded by time alone takes passes of S = 1 (so N = 48 or 24, N_e = 2) (`crate::render::ir_settings`).
 
 use super::gather::{
-    lobe_contributions, row_luminance, set_bits, uniform_contribution, uniform_row,
-    uniform_row_pairs, Avx2, Avx512, ContributionTable, LobeSource, PhongLanes, ReceiverLanes,
-    ReceiverPoint, LIVE,
+    bounded_value, delta_geometry, lobe_contributions, row_luminance, set_bits,
+    uniform_contribution, uniform_row, uniform_row_pairs, Avx2, Avx512, ContributionTable,
+    DeltaVpl, LobeSource, PhongLanes, ReceiverLanes, ReceiverPoint, LIVE,
 };
 use super::residual_reach::ResidualReach;
 use super::{contributes, IrSettings, RayCounts};
@@ -1066,6 +1066,7 @@ impl InstantRadiosity {
         // A VPL without a uniform view (one that radiates nothing worth a ray, or any VPL of a
         // pass built without views) takes the general path, unless it is on a Phong lobe.
         let (uniform, phong_vpls) = (pass.subset_uniform(subset), pass.subset_phong(subset));
+        let lights = scene.lights().lights();
         let cpu = Avx2::detect();
         // Uniform VPLs' rows two at a time in 16 lanes where the CPU has AVX-512 and every
         // receiver is a diffuse lane (bitwise the same rows).
@@ -1119,26 +1120,36 @@ impl InstantRadiosity {
                             }
                             scalar
                         }
-                        None => match phong_vpls.get(j - 1).and_then(Option::as_ref) {
-                            // A VPL on a Phong lobe: its row in lanes too, but for the receivers that
-                            // are not lanes.
-                            Some(source) => {
-                                lobe_contributions(
-                                    LobeSource::Phong(source),
-                                    &lanes,
-                                    phong.as_ref(),
-                                    self.bound,
-                                    live,
-                                    value,
-                                );
-                                *y = row_luminance(live, value);
-                                scalar
+                        None => {
+                            // A VPL on a Phong lobe, or of a point or spot light: its row in
+                            // lanes too, but for the receivers that are not lanes.
+                            let delta;
+                            let source = match phong_vpls.get(j - 1).and_then(Option::as_ref) {
+                                Some(p) => Some(LobeSource::Phong(p)),
+                                None => {
+                                    delta = DeltaVpl::of(vpl, lights);
+                                    delta.as_ref().map(LobeSource::Delta)
+                                }
+                            };
+                            match source {
+                                Some(source) => {
+                                    lobe_contributions(
+                                        source,
+                                        &lanes,
+                                        phong.as_ref(),
+                                        self.bound,
+                                        live,
+                                        value,
+                                    );
+                                    *y = row_luminance(live, value);
+                                    scalar
+                                }
+                                None => {
+                                    *live = [0; LANES];
+                                    every
+                                }
                             }
-                            None => {
-                                *live = [0; LANES];
-                                every
-                            }
-                        },
+                        }
                     };
                     // Nothing computed one at a time: `uniform_row` or the lobe row wrote the row's
                     // luminance. (A VPL of the general path never stops here: `every` has a bit, `any`
@@ -1213,6 +1224,13 @@ impl InstantRadiosity {
                 let (exists, c) =
                     uniform_contribution(&u, &y.point(), albedo.to_array(), self.bound);
                 return exists.then(|| Vec3::from_array(c));
+            }
+            // A point or spot light's VPL: the lanes' geometry, likewise.
+            if let Some(x) = DeltaVpl::of(vpl, scene.lights().lights()) {
+                let (geometry, radiated) = delta_geometry(&x, &y.point());
+                let (worth, c) = bounded_value(radiated, albedo.to_array(), geometry.g);
+                let exists = geometry.exists & contributes(radiated) & contributes(albedo);
+                return (exists & worth).then(|| Vec3::from_array(c));
             }
         }
         let d = vpl.p - y.p;
@@ -1630,15 +1648,18 @@ mod tests {
     /// wall: G = 0); VPLs: four passes' worth, emitter and surface ones.
     fn cornell_pairs() -> (Scene, InstantRadiosity, Vec<Vpl>, Vec<Vertex>) {
         let (scene, ir) = cornell(Bounding::Compensated, None);
+        let (vpls, receivers) = pairs_in(&scene, &ir);
+        (scene, ir, vpls, receivers)
+    }
+
+    /// The VPLs of 4 passes of `scene` at 8² and receivers: the surfaces its camera sees at
+    /// those 64 pixels, and 16 points at the first VPLs (receivers in creases and corners).
+    fn pairs_in(scene: &Scene, ir: &InstantRadiosity) -> (Vec<Vpl>, Vec<Vertex>) {
         let sampler = Sampler::new(crate::sampling::SamplerKind::Sobol, 7, (8, 8));
         let camera = Camera::new(scene.camera(), 8, 8).unwrap();
         let vpls: Vec<Vpl> = (0..4)
-            .flat_map(|p| ir.prepare_pass(&scene, &sampler, &camera, p).vpls)
+            .flat_map(|p| ir.prepare_pass(scene, &sampler, &camera, p).vpls)
             .collect();
-        assert!(
-            vpls.iter().all(|v| v.uniform.is_some()),
-            "Cornell box VPLs radiate uniformly"
-        );
         let mut receivers = Vec::new();
         for i in 0..64 {
             let ray =
@@ -1656,7 +1677,7 @@ mod tests {
             };
             receivers.push(vertex(hit, receivers[0].bsdf, v.ng));
         }
-        (scene, ir, vpls, receivers)
+        (vpls, receivers)
     }
 
     /// That `a`, a contribution of `vpl` at `r` by the general path, is `b` up to the rounding
@@ -1690,6 +1711,166 @@ mod tests {
             .collect()
     }
 
+    /// `receivers`, two of every three as Phong surfaces with connectable lobes of exponents 20
+    /// and 7.3, so that octets mix them with diffuse lanes.
+    fn mixed_phong(receivers: &[Vertex]) -> Vec<Vertex> {
+        let (phong20, phong7) = (phong_copies(receivers, 20.0), phong_copies(receivers, 7.3));
+        (0..receivers.len())
+            .map(|i| [receivers[i], phong20[i], phong7[i]][i % 3])
+            .collect()
+    }
+
+    #[test]
+    fn delta_lanes_are_the_general_path() {
+        // The Cornell box with a point light and a spot light (a cone of 40°, falloff from
+        // 25°) added, its receivers diffuse, and as Phong surfaces (exponents 20 and 7.3) mixed
+        // in octets with diffuse ones; the lights' emitter VPLs, and copies of them moved about
+        // the box. Each lane's contribution is, at a diffuse receiver, bitwise the formula of
+        // the general per-receiver path these VPLs took before they were lanes (written out
+        // here), and at a Phong receiver that formula with `Glossy::eval` up to rounding.
+        let mut desc = crate::scene::load::load_embedded("cornell-box").unwrap();
+        desc.point_lights.push(crate::light::PointLightDesc {
+            position: Vec3::new(278.0, 400.0, 279.5),
+            intensity: Vec3::new(4e5, 3e5, 1.5e5),
+        });
+        desc.spot_lights.push(crate::light::SpotLightDesc {
+            position: Vec3::new(278.0, 540.0, 279.5),
+            target: Vec3::new(200.0, 0.0, 250.0),
+            intensity: Vec3::new(9e5, 7e5, 4e5),
+            cone_angle_degrees: 40.0,
+            falloff_start_degrees: 25.0,
+        });
+        let scene = Scene::new(desc).unwrap();
+        let ir = InstantRadiosity::new(
+            Bounding::Compensated,
+            &IrSettings::default(),
+            &scene,
+            (8, 8),
+        )
+        .unwrap();
+        let (vpls, mut receivers) = pairs_in(&scene, &ir);
+        // And the receivers with shading normals tilted by 35° (as interpolated normals are),
+        // so that the side y is seen from and the side it reflects on are separate tests.
+        let tilted: Vec<Vertex> = receivers
+            .iter()
+            .map(|v| {
+                let along = v.hit.ng.any_orthonormal_vector();
+                let ns = (v.hit.ng + 0.7 * along).normalize();
+                vertex(SurfaceHit { ns, ..v.hit }, v.bsdf, v.wo)
+            })
+            .collect();
+        receivers.extend(tilted);
+        let lights = scene.lights().lights();
+        let template = vpls[0];
+        let mut deltas = Vec::new();
+        for (i, light) in lights.iter().enumerate() {
+            let at = match light {
+                crate::light::Light::Point(l) => l.position,
+                crate::light::Light::Spot(l) => l.position,
+                crate::light::Light::Area(_) => continue,
+            };
+            for k in 0..6 {
+                let kind = VplKind::Emitter {
+                    light: i as u32,
+                    delta: true,
+                };
+                let offset = Vec3::new(37.0, -91.0, 53.0) * k as f32;
+                let flux = Vec3::new(0.7, 1.0, 1.3) * (1.0 + k as f32);
+                deltas.push(Vpl {
+                    p: at - offset,
+                    kind,
+                    flux,
+                    uniform: None,
+                    ..template
+                });
+            }
+        }
+        assert_eq!(deltas.len(), 12, "a point and a spot light");
+        // What the general path computed for a delta VPL, before it used the lanes' geometry.
+        let general = |vpl: &Vpl, r: &Receiver, f: &dyn Fn(Vec3) -> Option<Vec3>| {
+            let VplKind::Emitter { light, .. } = vpl.kind else {
+                unreachable!()
+            };
+            let d = vpl.p - r.p;
+            let d2 = d.length_squared();
+            if !(d2 > 0.0) {
+                return None;
+            }
+            let w = d / d2.sqrt();
+            if w.dot(r.ng) * r.side <= 0.0 {
+                return None;
+            }
+            let cos_y = w.dot(r.ns);
+            let e = vpl.flux * lights[light as usize].emitted_toward(vpl.p, -w);
+            if !contributes(e) {
+                return None;
+            }
+            let f_y = f(w).filter(|f| contributes(*f))?;
+            let value = e * f_y * geometric_term(1.0, cos_y, d2);
+            contributes(value).then_some(value)
+        };
+        let lane = |v: &[[f32; LANES]; 3], l: usize| Vec3::new(v[0][l], v[1][l], v[2][l]);
+        let mixed = mixed_phong(&receivers);
+        let (mut contributing, mut glossy, mut cut) = (0, 0, 0);
+        for octet in receivers.chunks(LANES).chain(mixed.chunks(LANES)) {
+            let scalar: Vec<Receiver> = octet.iter().map(|v| Receiver::new(v, &ir.split)).collect();
+            let (mut lanes, mut phong) = (ReceiverLanes::default(), None);
+            for (l, r) in scalar.iter().enumerate() {
+                r.set_lane(l, &mut lanes, &mut phong);
+            }
+            for vpl in &deltas {
+                let x = DeltaVpl::of(vpl, lights).unwrap();
+                let (mut live, mut value) = ([0; LANES], [[f32::NAN; LANES]; 3]);
+                let row = LobeSource::Delta(&x);
+                lobe_contributions(
+                    row,
+                    &lanes,
+                    phong.as_ref(),
+                    ir.bound(),
+                    &mut live,
+                    &mut value,
+                );
+                for (l, (v, r)) in octet.iter().zip(&scalar).enumerate() {
+                    let got = (live[l] != 0).then(|| lane(&value, l));
+                    let scalar_path = ir.unoccluded_contribution(&scene, vpl, r);
+                    match v.bsdf {
+                        crate::material::Bsdf::Glossy(g) => {
+                            let want =
+                                general(vpl, r, &|w| Some(g.eval(r.wo_local, r.frame.to_local(w))));
+                            assert_eq!(got.is_some(), want.is_some(), "lane {l}, {}", vpl.p);
+                            assert_eq!(scalar_path.is_some(), want.is_some());
+                            if let (Some(a), Some(b)) = (got, want) {
+                                let error = (a - b).abs().max_element();
+                                assert!(error <= 1e-5 * b.max_element(), "{a} against {b}");
+                                glossy += 1;
+                            }
+                        }
+                        _ => {
+                            let albedo = r.diffuse.unwrap();
+                            let want = general(vpl, r, &|w| {
+                                (w.dot(r.ns) * r.wo_local.z > 0.0).then_some(albedo)
+                            });
+                            let bits = |c: Option<Vec3>| c.map(|c| c.to_array().map(f32::to_bits));
+                            assert_eq!(bits(got), bits(want), "lane {l}, VPL at {}", vpl.p);
+                            assert_eq!(bits(scalar_path), bits(want), "the general path");
+                            contributing += want.is_some() as u32;
+                            // Seen and lit but for the spot's cone.
+                            let d = vpl.p - r.p;
+                            cut += (want.is_none()
+                                && d.dot(r.ng) * r.side > 0.0
+                                && d.dot(r.ns) * r.wo_local.z > 0.0)
+                                as u32;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(
+            contributing > 500 && glossy > 300 && cut > 50,
+            "{contributing} diffuse and {glossy} glossy contributions, {cut} cut by the cone"
+        );
+    }
+
     #[test]
     fn phong_lanes_are_the_glossy_bsdf() {
         // The Cornell box's receivers, two of every three as Phong surfaces with a connectable
@@ -1700,13 +1881,7 @@ mod tests {
         // bitwise its `uniform_contributions` value), and agrees with the general path up to
         // rounding.
         let (scene, ir, vpls, receivers) = cornell_pairs();
-        let (phong20, phong7) = (
-            phong_copies(&receivers, 20.0),
-            phong_copies(&receivers, 7.3),
-        );
-        let mixed: Vec<Vertex> = (0..receivers.len())
-            .map(|i| [receivers[i], phong20[i], phong7[i]][i % 3])
-            .collect();
+        let mixed = mixed_phong(&receivers);
         let vpl_lobe = crate::material::Glossy::new(Vec3::splat(0.5), Vec3::splat(0.3), 12.6);
         let phong_vpls: Vec<Vpl> = vpls
             .iter()
@@ -1839,6 +2014,10 @@ mod tests {
     #[test]
     fn lane_parallel_contributions_are_bitwise_the_scalar_ones() {
         let (scene, ir, vpls, mut receivers) = cornell_pairs();
+        assert!(
+            vpls.iter().all(|v| v.uniform.is_some()),
+            "Cornell box VPLs radiate uniformly"
+        );
         // The same receivers as Phong surfaces whose glossy lobe is a chain lobe: their
         // connectable part is k_d/π, so they are lanes too.
         let phong = phong_copies(&receivers, 2.0 * DEFAULT_NEAR_SPECULAR_EXPONENT);

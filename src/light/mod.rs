@@ -161,6 +161,7 @@ impl Light {
     /// What leaves `p` toward direction `w` (unit): radiance L_e for an area light (zero behind
     /// it), radiant intensity I(w) for point and spot lights. This is the "emission BSDF" of a
     /// VPL that sits on the light.
+    #[inline]
     pub fn emitted_toward(&self, p: Vec3, w: Vec3) -> Vec3 {
         match self {
             Light::Area(l) => l.radiance(p, w),

@@ -62,11 +62,13 @@ impl SpotLight {
     }
 
     /// `I(w)` for a unit world direction `w` leaving the light.
+    #[inline]
     pub fn intensity_toward(&self, w: Vec3) -> Vec3 {
         self.intensity * self.falloff(self.frame.n.dot(w))
     }
 
     /// `smoothstep(cos θ_cone, cos θ_start, cos θ)`.
+    #[inline]
     fn falloff(&self, cos_theta: f32) -> f32 {
         let (a, b) = (self.cos_cone, self.cos_falloff_start);
         if cos_theta < a {
