@@ -24,7 +24,8 @@
 //! This module holds one of the crate's `unsafe` blocks outside [`crate::embree`]: the call
 //! into the trampoline, whose precondition (the CPU has the features) is checked right before
 //! it. The others are [`crate::geometry::offset_ray_origin`]'s SSE2 lanes (baseline x86-64),
-//! the AVX2 form of a bounce block's Sobol' values (`sampling::sobol::avx2`, entered through
+//! the Sobol' stream's prefetch of its table lines (SSE, baseline x86-64; a hint that reads
+//! nothing), the AVX2 form of a bounce block's Sobol' values (`sampling::sobol::avx2`, entered through
 //! [`crate::sampling::SampleStream::block8`] after the same check), and the gather's row and
 //! culling loops in AVX2 (`integrator::gather::avx2`, entered from `gather::uniform_row` and
 //! `ContributionTable::cull` after the same check), its pairs of rows in AVX-512

@@ -340,13 +340,14 @@ pub(super) enum LobeSource<'a> {
 
 /// The contributions of a VPL at receivers where either end may have a connectable Phong lobe:
 /// lane l's c = u_l f_l min{G, b} with the pair's [`uniform_geometry`] (of the uniform VPL, or
-/// of `at` for a Phong VPL), and
+/// of `at` for a Phong VPL), or c = u_l f_l G with its [`delta_geometry`] for a point or spot
+/// light's VPL, and
 ///
 ///   f = ρ/π + k_s · ((n+2)/(2π) · cos^n α) as f32,  cos α = R(ω_o)·ω_i / √(|R(ω_o)|² |ω_i|²),
 ///
 /// at a receiver with a lobe in `phong` (ω_o its own, ω_i = d = x − y, both in its shading
-/// frame), else f = ρ/π; and u = α Φ ⊙ f_c(ω_o = −d, ω_in) in x's frame for a Phong VPL, else
-/// the uniform VPL's `radiated`. Each lobe takes the operations of
+/// frame), else f = ρ/π; and u = α Φ ⊙ f_c(ω_o = −d, ω_in) in x's frame for a Phong VPL,
+/// Φ ⊙ I(−ω) for a delta VPL, else the uniform VPL's `radiated`. Each lobe takes the operations of
 /// [`crate::material::Glossy::eval`] for its local directions, in the same order, so the same
 /// bits for an integer n (its reflection onto the upper side changes signs only, which no
 /// product or sum here sees; cos α ≤ 0 gives the lobe 0), and for another n within 1e-11 of
@@ -480,10 +481,10 @@ fn squarings((whole, fraction): (u32, f64)) -> u32 {
 /// cosine is not positive. For an integer n in the steps of [`crate::material::Glossy`]'s
 /// power: `squarings` rounds of squaring every lane's base, a lane's product taking the base
 /// where its n has the round's bit (its squarings' products, in their order). For another n,
-/// [`power_by_logarithm`] of the whole n, where the lobe's `powf` would be: no squarings, which
-/// took as long as the logarithm (docs/performance.md, "Nineteenth round"). Each form runs
-/// only where some lane needs it: the compiler computes a loop's every branch in every lane
-/// and selects.
+/// [`power_by_logarithm`] of the whole n, where the lobe's `powf` would be: no squarings, a
+/// quarter of this function's time on a box of non-integer exponents (docs/performance.md,
+/// "Nineteenth round"). Each form runs only where some lane needs it: the compiler computes a
+/// loop's every branch in every lane and selects.
 #[inline(always)]
 fn phong_powers(
     cosine: [f64; 8],
