@@ -261,8 +261,8 @@ fn estrin<const N: usize>(c: &[f64; N], z: f64) -> f64 {
 /// log₂ x = e + log₂ m with x = m 2^e, m in [√½, √2), and log₂ m = (2/ln 2) atanh s,
 /// s = (m − 1)/(m + 1), |s| ≤ 0.172, by its odd series to s¹⁹ ([`ATANH_SERIES`]), accurate
 /// relative to log₂ m, so that t = n log₂ x keeps its relative precision however large n is
-/// (an error ε in log₂ x is an error n·ε in t: to s¹³, enough for n < 1, it was 1e-10 at
-/// n = 2000); 2^t = 2^k e^(r ln 2), k = ⌊t + ½⌋, r = t − k in [−½, ½), by [`EXP_TAYLOR`]; both sums by
+/// (an error ε in log₂ x is an error n·ε in t: to s¹³, enough for n < 1, it was 8e-11 at
+/// n = 1846); 2^t = 2^k e^(r ln 2), k = ⌊t + ½⌋, r = t − k in [−½, ½), by [`EXP_TAYLOR`]; both sums by
 /// [`estrin`]. The integers move between f64 and the exponent field by the bits of 2⁵² + i, so
 /// no lane leaves the vector unit.
 #[inline(always)]
