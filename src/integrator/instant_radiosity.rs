@@ -1064,7 +1064,8 @@ impl InstantRadiosity {
             }
         }
         // A VPL without a uniform view (one that radiates nothing worth a ray, or any VPL of a
-        // pass built without views) takes the general path, unless it is on a Phong lobe.
+        // pass built without views) takes the general path, unless it is on a Phong lobe or is
+        // a point or spot light's.
         let (uniform, phong_vpls) = (pass.subset_uniform(subset), pass.subset_phong(subset));
         let lights = scene.lights().lights();
         let cpu = Avx2::detect();
