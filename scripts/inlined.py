@@ -6,10 +6,14 @@ outermost of radiant's own functions below the AVX2 trampoline's closure (for ex
 
     inlined.py callgrind PROFILE BINARY
     inlined.py perf PERF_DATA BINARY
+
+INLINED_DEPTH=N in the environment sums by the N outermost functions (default 2), for example
+3 for `camera_octet > lane > next_2d`; the second table then lists 60 rows, not 25.
 """
 import collections, os, re, signal, subprocess, sys
 signal.signal(signal.SIGPIPE, signal.SIG_DFL)  # quietly, into `| head`
 mode, profile, binary = sys.argv[1], sys.argv[2], sys.argv[3]
+depth = max(2, int(os.environ.get('INLINED_DEPTH', '2')))
 
 
 def callgrind_counts():
@@ -129,7 +133,8 @@ for a, c in counts.items():
         continue
     top = own[-1] if inside else '(outside the trampoline) ' + own[-1]
     outer[top] += c
-    pair[top + (' > ' + own[-2] if len(own) > 1 else ' (own lines)')] += c
+    inner = own[-2:-depth - 1:-1]  # the next depth − 1 functions inward
+    pair[top + (''.join(' > ' + n for n in inner) if inner else ' (own lines)')] += c
 binary_total = sum(counts.values())
 if mode == 'callgrind':
     unit = 'instructions'
@@ -148,5 +153,5 @@ print(f'\n| function (outermost of its own) | {unit} |\n|---|---:|')
 for n, c in outer.most_common(15):
     print(f'| `{n}` | {value(c)} |')
 print(f'\n| function > the function inlined into it | {unit} |\n|---|---:|')
-for n, c in pair.most_common(25):
+for n, c in pair.most_common(25 if depth == 2 else 60):
     print(f'| `{n}` | {value(c)} |')
