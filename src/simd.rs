@@ -21,16 +21,16 @@
 //! [`with_avx512_if`] (their f64 cosines and powers 8 lanes per instruction, not 4); both are
 //! bitwise the same as the AVX2 rows.
 //!
-//! This module holds one of the crate's `unsafe` blocks outside [`crate::embree`]: the call
-//! into the trampoline, whose precondition (the CPU has the features) is checked right before
-//! it. The others are [`crate::geometry::offset_ray_origin`]'s SSE2 lanes (baseline x86-64),
-//! the Sobol' stream's prefetch of its table lines (SSE, baseline x86-64; a hint that reads
-//! nothing), the AVX2 form of a bounce block's Sobol' values (`sampling::sobol::avx2`, entered through
+//! This module holds one of the crate's `unsafe` blocks outside [`crate::embree`]: the call into
+//! the trampoline, whose precondition (the CPU has the features) is checked right before it. The
+//! others are [`crate::geometry::offset_ray_origin`]'s SSE2 lanes (baseline x86-64), the Sobol'
+//! stream's prefetch of its table lines (SSE, baseline x86-64; a hint that reads nothing), the AVX2
+//! form of a bounce block's Sobol' values (`sampling::sobol::avx2`, entered through
 //! [`crate::sampling::SampleStream::block8`] after the same check), and the gather's row and
 //! culling loops in AVX2 (`integrator::gather::avx2`, entered from `gather::uniform_row` and
 //! `ContributionTable::cull` after the same check), its pairs of rows in AVX-512
-//! (`integrator::gather::avx512`, entered from `gather::uniform_row_pairs` after [`avx512`]),
-//! and the call into [`with_avx512_if`]'s trampoline, after [`avx512`].
+//! (`integrator::gather::avx512`, entered from `gather::uniform_row_pairs` after [`avx512`]), and
+//! the call into [`with_avx512_if`]'s trampoline, after [`avx512`].
 #![allow(unsafe_code)]
 
 use std::sync::OnceLock;
@@ -45,9 +45,9 @@ pub fn avx2_fma() -> bool {
 }
 
 /// Whether the CPU also runs AVX-512F, DQ, VL and BW (the gather's 16-lane rows,
-/// `integrator::gather::avx512`, and [`with_avx512_if`]), and neither `RADIANT_NO_AVX512` nor `RADIANT_NO_AVX2` forces
-/// a narrower version. The rest of the AVX2 code stays as it is: only functions built for
-/// AVX-512 use it.
+/// `integrator::gather::avx512`, and [`with_avx512_if`]), and neither `RADIANT_NO_AVX512` nor
+/// `RADIANT_NO_AVX2` forces a narrower version. The rest of the AVX2 code stays as it is: only
+/// functions built for AVX-512 use it.
 pub fn avx512() -> bool {
     static AVAILABLE: OnceLock<bool> = OnceLock::new();
     *AVAILABLE.get_or_init(|| {

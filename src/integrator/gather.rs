@@ -79,9 +79,7 @@ impl ReceiverLanes {
             (&mut self.ns, ns),
             (&mut self.albedo, albedo),
         ] {
-            a[0][l] = v.x;
-            a[1][l] = v.y;
-            a[2][l] = v.z;
+            set_lane(a, l, v);
         }
         self.side[l] = side;
         self.wo_z[l] = wo_z;
@@ -105,6 +103,14 @@ impl ReceiverLanes {
 #[inline(always)]
 fn lane(a: &[[f32; 8]; 3], l: usize) -> [f32; 3] {
     [a[0][l], a[1][l], a[2][l]]
+}
+
+/// Sets lane `l` of a vector by channel to `v`.
+#[inline(always)]
+fn set_lane(a: &mut [[f32; 8]; 3], l: usize, v: Vec3) {
+    a[0][l] = v.x;
+    a[1][l] = v.y;
+    a[2][l] = v.z;
 }
 
 /// c of uniform VPL `x` at one diffuse receiver `y` (ρ/π = `albedo`), bound `b`, and
@@ -256,7 +262,7 @@ pub(super) fn delta_geometry(x: &DeltaVpl, y: &ReceiverPoint) -> (Geometry, Vec3
     let radiated = x.flux * x.light.emitted_toward(x.p, -w);
     let geometry = Geometry {
         exists: (d2 > 0.0) & seen_side & reflects,
-        g: 1.0f32.abs() * cos_y.abs() / d2,
+        g: super::instant_radiosity::geometric_term(1.0, cos_y, d2),
         d: d.to_array(),
     };
     (geometry, radiated)
@@ -317,9 +323,7 @@ impl PhongLanes {
             (&mut self.s, s),
             (&mut self.t, t),
         ] {
-            a[0][l] = v.x;
-            a[1][l] = v.y;
-            a[2][l] = v.z;
+            set_lane(a, l, v);
         }
         self.scale[l] = lobe.scale;
         (self.exponent[l], self.fraction[l]) = lobe.exponent;

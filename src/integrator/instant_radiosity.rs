@@ -1103,57 +1103,39 @@ impl InstantRadiosity {
                         &mut y_rows[j],
                     );
                     j += 1;
-                    let one_by_one = match uniform.get(j - 1).and_then(Option::as_ref) {
-                        Some(u) => {
-                            match &phong {
-                                Some(phong) => {
-                                    lobe_contributions(
-                                        LobeSource::Uniform(u),
-                                        &lanes,
-                                        Some(phong),
-                                        self.bound,
-                                        live,
-                                        value,
-                                    );
-                                    *y = row_luminance(live, value);
-                                }
-                                None => uniform_row(cpu, u, &lanes, self.bound, live, value, y),
+                    // The VPL's lane form: uniform, on a Phong lobe, or a point or spot light's.
+                    let delta;
+                    let source = match uniform.get(j - 1).and_then(Option::as_ref) {
+                        Some(u) => Some(LobeSource::Uniform(u)),
+                        None => match phong_vpls.get(j - 1).and_then(Option::as_ref) {
+                            Some(p) => Some(LobeSource::Phong(p)),
+                            None => {
+                                delta = DeltaVpl::of(vpl, lights);
+                                delta.as_ref().map(LobeSource::Delta)
                             }
+                        },
+                    };
+                    let one_by_one = match source {
+                        // At diffuse lanes only: the uniform row in AVX2.
+                        Some(LobeSource::Uniform(u)) if phong.is_none() => {
+                            uniform_row(cpu, u, &lanes, self.bound, live, value, y);
+                            scalar
+                        }
+                        // A lobe at either end, or a delta VPL: in lanes too, but for the
+                        // receivers that are not lanes.
+                        Some(source) => {
+                            let (b, phong) = (self.bound, phong.as_ref());
+                            lobe_contributions(source, &lanes, phong, b, live, value);
+                            *y = row_luminance(live, value);
                             scalar
                         }
                         None => {
-                            // A VPL on a Phong lobe, or of a point or spot light: its row in
-                            // lanes too, but for the receivers that are not lanes.
-                            let delta;
-                            let source = match phong_vpls.get(j - 1).and_then(Option::as_ref) {
-                                Some(p) => Some(LobeSource::Phong(p)),
-                                None => {
-                                    delta = DeltaVpl::of(vpl, lights);
-                                    delta.as_ref().map(LobeSource::Delta)
-                                }
-                            };
-                            match source {
-                                Some(source) => {
-                                    lobe_contributions(
-                                        source,
-                                        &lanes,
-                                        phong.as_ref(),
-                                        self.bound,
-                                        live,
-                                        value,
-                                    );
-                                    *y = row_luminance(live, value);
-                                    scalar
-                                }
-                                None => {
-                                    *live = [0; LANES];
-                                    every
-                                }
-                            }
+                            *live = [0; LANES];
+                            every
                         }
                     };
-                    // Nothing computed one at a time: `uniform_row` or the lobe row wrote the row's
-                    // luminance. (A VPL of the general path never stops here: `every` has a bit, `any`
+                    // Nothing computed one at a time: the row's function wrote its luminance.
+                    // (A VPL of the general path never stops here: `every` has a bit, `any`
                     // above.)
                     if one_by_one == 0 {
                         continue;

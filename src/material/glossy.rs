@@ -213,7 +213,7 @@ const EXP_TAYLOR: [f64; 11] = {
 };
 
 /// 1/(2k + 1) for k = 0 … 9: atanh(s)/s to s¹⁸, the next term below 3e-17 of it for
-/// |s| ≤ 0.172, so that n log₂ x stays accurate to its last bits for an exponent n of 10⁶.
+/// |s| ≤ 0.172, so that n log₂ x stays accurate for exponents n up to 2²⁰ (the test below).
 const ATANH_SERIES: [f64; 10] = {
     let mut c = [1.0f64; 10];
     let mut k = 1;
@@ -262,9 +262,9 @@ fn estrin<const N: usize>(c: &[f64; N], z: f64) -> f64 {
 /// s = (m − 1)/(m + 1), |s| ≤ 0.172, by its odd series to s¹⁹ ([`ATANH_SERIES`]), accurate
 /// relative to log₂ m, so that t = n log₂ x keeps its relative precision however large n is
 /// (an error ε in log₂ x is an error n·ε in t: to s¹³, enough for n < 1, it was 8e-11 at
-/// n = 1846); 2^t = 2^k e^(r ln 2), k = ⌊t + ½⌋, r = t − k in [−½, ½), by [`EXP_TAYLOR`]; both sums by
-/// [`estrin`]. The integers move between f64 and the exponent field by the bits of 2⁵² + i, so
-/// no lane leaves the vector unit.
+/// n = 1846); 2^t = 2^k e^(r ln 2), k = ⌊t + ½⌋, r = t − k in [−½, ½), by [`EXP_TAYLOR`];
+/// both sums by [`estrin`]. The integers move between f64 and the exponent field by the bits
+/// of 2⁵² + i, so no lane leaves the vector unit.
 #[inline(always)]
 pub(crate) fn power_by_logarithm(x: f64, n: f64) -> f64 {
     let bits = x.to_bits();
@@ -334,15 +334,15 @@ mod power_tests {
             } else {
                 1.0 - next() * 1e-6
             };
-            let (n, bound) = match i % 3 {
-                0 => (next(), 1e-11),
-                1 => (1e4 * next(), 1e-11),
-                _ => ((1u32 << 20) as f64 * next(), 1e-11),
+            let n = match i % 3 {
+                0 => next(),
+                1 => 1e4 * next(),
+                _ => (1u32 << 20) as f64 * next(),
             };
             let (got, want) = (power_by_logarithm(x, n), x.powf(n));
             if want > 1e-300 {
                 assert!(
-                    ((got - want) / want).abs() <= bound,
+                    ((got - want) / want).abs() <= 1e-11,
                     "{x}^{n}: {got} against powf's {want}"
                 );
             } else {

@@ -4,13 +4,13 @@
 //! so the AVX2 gather calls it once per gather (a function built for more features is not
 //! inlined into one built for fewer: called per pair, it took longer than the AVX2 rows).
 //!
-//! Why: with 48 light paths per camera sample a gather has about twice the 53 rows it had with
-//! 24, and the uniform row was the largest single share of `ir`'s time in perf, 17 %
+//! Why: with 48 light paths per camera sample a gather has about twice the 53 rows it had with 24,
+//! and the uniform row was the largest single share of `ir`'s time in perf, 17 %
 //! (docs/performance.md, "Seventeenth round"). Each lane runs the operations of
 //! [`super::avx2::uniform_row`] in the same order, so both rows are bitwise what two calls of it
-//! (and so of the portable [`super::uniform_contributions`]) give (test below). The mapping of the float operations is
-//! that module's; a comparison gives a 16-bit mask, which is turned into words only to store the
-//! rows' [`LaneMask`]s.
+//! (and so of the portable [`super::uniform_contributions`]) give (test below). The mapping of the
+//! float operations is that module's; a comparison gives a 16-bit mask, which is turned into words
+//! only to store the rows' [`LaneMask`]s.
 #![allow(unsafe_code)]
 
 use super::{LaneMask, ReceiverLanes};
