@@ -79,7 +79,7 @@ impl ReceiverLanes {
             (&mut self.ns, ns),
             (&mut self.albedo, albedo),
         ] {
-            set_lane(a, l, v);
+            put_lane(a, l, v);
         }
         self.side[l] = side;
         self.wo_z[l] = wo_z;
@@ -107,7 +107,7 @@ fn lane(a: &[[f32; 8]; 3], l: usize) -> [f32; 3] {
 
 /// Sets lane `l` of a vector by channel to `v`.
 #[inline(always)]
-fn set_lane(a: &mut [[f32; 8]; 3], l: usize, v: Vec3) {
+fn put_lane(a: &mut [[f32; 8]; 3], l: usize, v: Vec3) {
     a[0][l] = v.x;
     a[1][l] = v.y;
     a[2][l] = v.z;
@@ -323,7 +323,7 @@ impl PhongLanes {
             (&mut self.s, s),
             (&mut self.t, t),
         ] {
-            set_lane(a, l, v);
+            put_lane(a, l, v);
         }
         self.scale[l] = lobe.scale;
         (self.exponent[l], self.fraction[l]) = lobe.exponent;
