@@ -125,7 +125,7 @@ while i < len(lines):
 outer, pair = collections.Counter(), collections.Counter()
 for a, c in counts.items():
     chain = chains.get(a, [])
-    inside = bool(chain) and 'avx2_fma_trampoline' in (chain[-1] or '')
+    inside = bool(chain) and any(t in (chain[-1] or '') for t in ('avx2_fma_trampoline', 'avx512_trampoline'))
     # Below the trampoline and its closure, or the whole chain of code not inlined into it.
     own = [n for n in (chain[:-2] if inside else chain) if n]
     if not own:

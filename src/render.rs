@@ -575,23 +575,32 @@ fn camera_octet(
     lanes: usize,
     index: u32,
 ) -> ([SampleStream; LANES], [Ray; LANES]) {
-    // A function, not a closure: it must inline at both calls (an out-of-line closure is
-    // compiled for baseline x86-64), and closures in `let` cannot carry `#[inline(always)]`.
-    #[inline(always)]
-    fn lane(sampler: &Sampler, camera: &Camera, x: u32, y: u32, index: u32) -> (SampleStream, Ray) {
-        let mut stream = sampler.pixel_sample(x, y, index);
-        stream.prefetch_first_bounce();
-        stream.seek(dim::FILM);
-        let film_point = Vec2::new(x as f32, y as f32) + stream.next_2d();
-        (stream, camera.generate_ray(film_point))
-    }
-    let (first_stream, first_ray) = lane(sampler, camera, x0, y, index);
+    let (first_stream, first_ray) = camera_lane(sampler, camera, x0, y, index);
     let mut streams = [first_stream; LANES];
     let mut rays = [first_ray; LANES];
     for i in 1..lanes.min(LANES) {
-        (streams[i], rays[i]) = lane(sampler, camera, x0 + i as u32, y, index);
+        (streams[i], rays[i]) = camera_lane(sampler, camera, x0 + i as u32, y, index);
     }
     (streams, rays)
+}
+
+/// The sample stream and camera ray of camera sample `index` of pixel (x, y), the stream left
+/// after its film dimensions. A function, not a closure: it must inline at every call (an
+/// out-of-line closure is compiled for baseline x86-64), and closures in `let` cannot carry
+/// `#[inline(always)]`.
+#[inline(always)]
+fn camera_lane(
+    sampler: &Sampler,
+    camera: &Camera,
+    x: u32,
+    y: u32,
+    index: u32,
+) -> (SampleStream, Ray) {
+    let mut stream = sampler.pixel_sample(x, y, index);
+    stream.prefetch_first_bounce();
+    stream.seek(dim::FILM);
+    let film_point = Vec2::new(x as f32, y as f32) + stream.next_2d();
+    (stream, camera.generate_ray(film_point))
 }
 
 /// Adds passes `first .. first + count` to every pixel; returns the rays traced, each pass's
@@ -633,6 +642,14 @@ fn render_passes(
             let mut counts = RayCounts::default();
             let mut row_sums = vec![DVec3::ZERO; count as usize];
             let mut row_histogram = fireflies::RowHistogram::new();
+            // The path tracer takes a row's paths as one wavefront (`radiance_wavefront`); the
+            // octets below then only add its values to the film.
+            let wavefront = match integrator {
+                Integrator::Path(tracer) => Some(tracer),
+                Integrator::Ir(..) => None,
+            };
+            let (mut row_rays, mut row_streams, mut row_values) =
+                (Vec::new(), Vec::new(), Vec::new());
             // The row loop in AVX2 + FMA where the CPU has them (`simd`), with the camera ray,
             // the pixel's sample stream and the film update inlined: compiled for baseline
             // x86-64, the row closure held 8.2 % of perf's samples of the path tracer (Cornell
@@ -647,13 +664,39 @@ fn render_passes(
                     {
                         let mut splats = data.splats(row.y).iter().peekable();
                         let row_start = row.y * width as u32;
+                        if let Some(tracer) = wavefront {
+                            let index = pass.min(u32::MAX as u64) as u32;
+                            row_rays.clear();
+                            row_streams.clear();
+                            for x in 0..row.width() {
+                                let (stream, ray) = camera_lane(sampler, camera, x, row.y, index);
+                                row_streams.push(stream);
+                                row_rays.push(ray);
+                            }
+                            row_values.clear();
+                            row_values.resize(row_rays.len(), Vec3::ZERO);
+                            tracer.radiance_wavefront(
+                                scene,
+                                &row_rays,
+                                &mut row_streams,
+                                &mut counts,
+                                &mut row_values,
+                            );
+                        }
                         // Octets of neighbouring pixels: their paths of the same camera sample
                         // are traced together (see `Integrator::radiance_octet`).
                         for x0 in (0..row.width()).step_by(LANES) {
                             let lanes = (row.width() - x0).min(LANES as u32) as usize;
                             let mut values = [Vec3::ZERO; LANES];
                             let mut residual = [0u64; LANES];
-                            for sample in 0..per_pass {
+                            let octet_samples = if wavefront.is_some() {
+                                let x0 = x0 as usize;
+                                values[..lanes].copy_from_slice(&row_values[x0..x0 + lanes]);
+                                0
+                            } else {
+                                per_pass
+                            };
+                            for sample in 0..octet_samples {
                                 let index = (pass * per_pass as u64 + sample as u64)
                                     .min(u32::MAX as u64)
                                     as u32;

@@ -143,11 +143,11 @@ fn renders_are_bitwise_identical_for_any_thread_count() {
     );
 }
 
-/// The AVX2 code (the integrators' trampolines, the gather's and the Sobol' intrinsics) and the
-/// baseline x86-64 code it replaces render bitwise the same images, both integrators, on a
-/// diffuse scene, on one with a mirror and glass, and on one with Phong lobes (whose gather
-/// rows are AVX-512 code where the CPU has it) (`src/simd.rs`). On a CPU without AVX2 both
-/// renders take the baseline path, and the test says so.
+/// The AVX-512 code (the gather's Phong rows, the path tracer's wavefront), the AVX2 code (the
+/// integrators' trampolines, the gather's and the Sobol' intrinsics) and the baseline x86-64
+/// code they replace render bitwise the same images, both integrators, on a diffuse scene, on
+/// one with a mirror and glass, and on one with Phong lobes (`src/simd.rs`). On a CPU without
+/// AVX2 every render takes the baseline path, and the test says so.
 #[test]
 fn avx2_and_baseline_code_render_bitwise_the_same() {
     let dir = scratch("cli-avx2");
@@ -162,14 +162,16 @@ fn avx2_and_baseline_code_render_bitwise_the_same() {
         "scenes/cornell-glossy/scene.toml",
     ] {
         for integrator in ["ir", "path"] {
-            let render = |name: &str, baseline: bool| {
+            // `off`: the feature switched off, none (every feature the CPU has), AVX-512 or
+            // AVX2 (and with it AVX-512).
+            let render = |name: &str, off: Option<&str>| {
                 let label = scene.replace('/', "-");
                 let out = dir.join(format!("{label}-{integrator}-{name}.exr"));
                 let mut command = radiant();
-                if baseline {
-                    command.env("RADIANT_NO_AVX2", "1");
-                } else {
-                    command.env_remove("RADIANT_NO_AVX2");
+                command.env_remove("RADIANT_NO_AVX2");
+                command.env_remove("RADIANT_NO_AVX512");
+                if let Some(variable) = off {
+                    command.env(variable, "1");
                 }
                 let o = command
                     .args(["render", scene, "--integrator", integrator])
@@ -181,8 +183,9 @@ fn avx2_and_baseline_code_render_bitwise_the_same() {
                 assert!(o.status.success(), "{scene} {integrator}: {}", text(&o));
                 out
             };
-            let (a, b) = (render("avx2", false), render("baseline", true));
-            assert_bitwise_equal(&a, &b);
+            let all = render("all", None);
+            assert_bitwise_equal(&all, &render("avx2", Some("RADIANT_NO_AVX512")));
+            assert_bitwise_equal(&all, &render("baseline", Some("RADIANT_NO_AVX2")));
         }
     }
 }

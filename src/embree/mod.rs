@@ -610,7 +610,7 @@ impl Accel {
     ///
     /// # Panics
     /// If the slices differ in length (a caller bug, like `copy_from_slice`).
-    #[inline]
+    #[inline(always)]
     pub fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
         assert_eq!(
             rays.len(),
@@ -658,6 +658,7 @@ impl Accel {
     ///
     /// # Panics
     /// If the slices differ in length.
+    #[inline(always)]
     pub fn occluded_batch(&self, rays: &[Ray], occluded: &mut [bool]) {
         assert_eq!(
             rays.len(),

@@ -4,4 +4,4 @@ mod frame;
 mod ray;
 
 pub use frame::Frame;
-pub use ray::{offset_ray_origin, Ray};
+pub use ray::{offset_ray_origin, offset_ray_origin_by_axis, Ray};

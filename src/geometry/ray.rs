@@ -168,6 +168,15 @@ pub fn offset_ray_origin(p: Vec3, ng: Vec3, dir: Vec3) -> Vec3 {
         )
     }
     #[cfg(not(target_arch = "x86_64"))]
+    offset_ray_origin_by_axis(p, ng, dir)
+}
+
+/// [`offset_ray_origin`] one axis at a time ([`offset_axis`]), bitwise the same: for loops over
+/// many rays' lanes, which the compiler vectorises across the rays (the SSE2 form's intrinsics
+/// keep such a loop scalar).
+#[inline(always)]
+pub fn offset_ray_origin_by_axis(p: Vec3, ng: Vec3, dir: Vec3) -> Vec3 {
+    let n = if ng.dot(dir) < 0.0 { -ng } else { ng };
     Vec3::new(
         offset_axis(p.x, n.x),
         offset_axis(p.y, n.y),
@@ -177,8 +186,8 @@ pub fn offset_ray_origin(p: Vec3, ng: Vec3, dir: Vec3) -> Vec3 {
 
 /// One axis of [`offset_ray_origin`], scalar: coordinate `p` moved along normal component `n`
 /// (already turned to the side of the direction). The definition the SSE2 lanes are tested
-/// against, and the version other architectures run.
-#[cfg(any(test, not(target_arch = "x86_64")))]
+/// against, and the version other architectures and loops over lanes run.
+#[inline(always)]
 fn offset_axis(p: f32, n: f32) -> f32 {
     if p.abs() < ORIGIN {
         return p + FLOAT_SCALE * n;

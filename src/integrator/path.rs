@@ -23,13 +23,21 @@
 //! |-------------|------------------------------------------------------|-----------|
 //! | `max_depth` | optional cap on vertices (biased; for debugging)     | unlimited |
 
+mod lanes;
+
 use super::RayCounts;
 use crate::geometry::{Frame, Ray};
+use crate::light::{AreaLight, Light};
 use crate::material::TransportMode;
 use crate::sampling::{dimensions as dim, SampleStream};
-use crate::scene::Scene;
+use crate::scene::{Scene, SurfaceHit};
 use crate::simd;
 use glam::{Vec2, Vec3};
+use lanes::{DiffuseInputs, DiffuseOutputs};
+
+/// Paths a wavefront advances together ([`PathTracer::radiance_wavefront`]): two of Embree's
+/// 8-wide packets.
+pub const WAVEFRONT: usize = 16;
 
 /// Vertices after which a path is cut even if roulette has not ended it; counted when it happens.
 pub const SAFETY_DEPTH: u32 = 1024;
@@ -101,136 +109,421 @@ impl PathTracer {
         )
     }
 
-    /// The estimator of [`PathTracer::radiance`].
+    /// Radiance along every ray of `rays` (`out[i]` for `rays[i]`, sampled by `streams[i]`),
+    /// each bitwise what [`PathTracer::radiance`] gives it alone: the paths advance as a
+    /// wavefront of [`WAVEFRONT`] lanes, a finished path's lane taking the next ray at once, so
+    /// that each vertex's closest hits and shadow segments go to Embree as full packets.
+    #[inline(always)]
+    pub fn radiance_wavefront(
+        &self,
+        scene: &Scene,
+        rays: &[Ray],
+        streams: &mut [SampleStream],
+        counts: &mut RayCounts,
+        out: &mut [Vec3],
+    ) {
+        // AVX-512 where the CPU has it: the lanes' loop then runs 16 lanes per instruction.
+        simd::with_avx2_fma(
+            #[inline(always)]
+            || {
+                simd::with_avx512_if(
+                    true,
+                    #[inline(always)]
+                    || self.wavefront(scene, rays, streams, counts, out),
+                )
+            },
+        )
+    }
+
+    /// The loop of [`PathTracer::radiance_wavefront`].
+    #[inline(always)]
+    fn wavefront(
+        &self,
+        scene: &Scene,
+        rays: &[Ray],
+        streams: &mut [SampleStream],
+        counts: &mut RayCounts,
+        out: &mut [Vec3],
+    ) {
+        const FREE: usize = usize::MAX;
+        let limit = self.depth_limit();
+        let n = rays.len().min(streams.len()).min(out.len());
+        if limit == 0 {
+            out.fill(Vec3::ZERO);
+            return;
+        }
+        let mut next = 0;
+        let mut slot = [FREE; WAVEFRONT];
+        let mut paths = [CameraPath::new(Ray::new(Vec3::ZERO, Vec3::Z)); WAVEFRONT];
+        loop {
+            // The lanes' rays, free lanes refilled first (in lane order: deterministic).
+            let mut lane_of = [0usize; WAVEFRONT];
+            let mut wave = [Ray::new(Vec3::ZERO, Vec3::Z); WAVEFRONT];
+            let mut m = 0;
+            for l in 0..WAVEFRONT {
+                if slot[l] == FREE && next < n {
+                    slot[l] = next;
+                    paths[l] = CameraPath::new(rays[next]);
+                    next += 1;
+                }
+                if slot[l] != FREE {
+                    lane_of[m] = l;
+                    wave[m] = paths[l].ray;
+                    m += 1;
+                }
+            }
+            if m == 0 {
+                break;
+            }
+            counts.closest += m as u64;
+            let mut hits = [None; WAVEFRONT];
+            scene.intersect_batch(&wave[..m], &mut hits[..m]);
+            let mut segments = [Ray::new(Vec3::ZERO, Vec3::Z); WAVEFRONT];
+            let mut through = [Vec3::ZERO; WAVEFRONT];
+            let mut segment_lane = [0usize; WAVEFRONT];
+            let mut k = 0;
+            let mut ends = [true; WAVEFRONT];
+            // Diffuse vertices go to the lanes (`lanes`), `diffuse_of[d]` the wave index of the
+            // d-th; every other vertex through the scalar one.
+            let mut diffuse = DiffuseInputs::EMPTY;
+            let mut diffuse_of = [0usize; WAVEFRONT];
+            let mut d = 0;
+            for j in 0..m {
+                let l = lane_of[j];
+                let Some(hit) = &hits[j] else {
+                    continue;
+                };
+                let path = &mut paths[l];
+                let stream = &mut streams[slot[l]];
+                if let Some(lane) = diffuse_lane(scene, path, hit, stream) {
+                    path.add_emitted(scene, hit, -path.ray.dir.normalize());
+                    lane.fill(&mut diffuse, d, path, hit);
+                    diffuse_of[d] = j;
+                    d += 1;
+                    continue;
+                }
+                let step = self.vertex(scene, path, hit, stream, counts);
+                if let Some(light) = step.light {
+                    segments[k] = light.segment;
+                    through[k] = light.value;
+                    segment_lane[k] = l;
+                    k += 1;
+                }
+                ends[j] = !step.continues || path.depth >= limit;
+            }
+            if d > 0 {
+                let mut done = DiffuseOutputs::EMPTY;
+                lanes::diffuse_vertices(&diffuse, &mut done);
+                for (i, &j) in diffuse_of[..d].iter().enumerate() {
+                    let l = lane_of[j];
+                    let path = &mut paths[l];
+                    if done.has_light[i] {
+                        counts.shadow += 1;
+                        segments[k] =
+                            Ray::segment(done.segment_origin.get(i), done.segment_end.get(i));
+                        through[k] = done.light_value.get(i);
+                        segment_lane[k] = l;
+                        k += 1;
+                    }
+                    if done.continues[i] {
+                        path.beta = done.beta.get(i);
+                        path.previous_specular = false;
+                        path.previous_pdf = done.pdf[i];
+                        path.previous_p = diffuse.p.get(i);
+                        if path.depth + 1 == limit && self.max_depth.is_none() {
+                            counts.capped_paths += 1;
+                        }
+                        path.ray = Ray::new(done.origin.get(i), done.dir.get(i));
+                        path.depth += 1;
+                    }
+                    ends[j] = !done.continues[i] || path.depth >= limit;
+                }
+            }
+            let mut occluded = [false; WAVEFRONT];
+            scene.occluded_batch(&segments[..k], &mut occluded[..k]);
+            for i in 0..k {
+                if !occluded[i] {
+                    paths[segment_lane[i]].radiance += through[i];
+                }
+            }
+            for j in 0..m {
+                if ends[j] {
+                    let l = lane_of[j];
+                    out[slot[l]] = paths[l].radiance;
+                    slot[l] = FREE;
+                }
+            }
+        }
+    }
+
+    /// The estimator of [`PathTracer::radiance`]: the path's vertices one after another, each
+    /// vertex's shadow segment traced as soon as [`PathTracer::vertex`] asks for it.
     #[inline(always)]
     fn trace(
         &self,
         scene: &Scene,
-        mut ray: Ray,
+        ray: Ray,
         stream: &mut SampleStream,
         counts: &mut RayCounts,
     ) -> Vec3 {
-        let lights = scene.lights();
-        let depth_limit = self.max_depth.unwrap_or(SAFETY_DEPTH).min(SAFETY_DEPTH);
-        let mut radiance = Vec3::ZERO;
-        let mut beta = Vec3::ONE;
-        // State of the previous vertex, for the MIS weight of an emitter hit by BSDF sampling.
-        let mut previous_specular = true;
-        let mut previous_pdf = 0.0f32;
-        let mut previous_p = ray.origin;
-        // η² of the refractions so far, for roulette (see the module doc).
-        let mut eta_squared = 1.0f32;
-
-        for depth in 0..depth_limit {
-            // ---- trace ------------------------------------------------------------------
+        let mut path = CameraPath::new(ray);
+        while path.depth < self.depth_limit() {
             counts.closest += 1;
-            let Some(hit) = scene.intersect(&ray) else {
+            let Some(hit) = scene.intersect(&path.ray) else {
                 break;
             };
-            let material = scene.material(hit.material);
-            let wo_world = -ray.dir.normalize();
-
-            // ---- emitted radiance (one-sided, along the geometric normal) ------------------
-            if material.is_emissive() && wo_world.dot(hit.ng) > 0.0 {
-                let le = material.emission;
-                let weight = if previous_specular {
-                    1.0
-                } else {
-                    match lights.light_of_triangle(hit.triangle) {
-                        Some(li) => {
-                            let light_pdf =
-                                lights.pmf(li) * lights.lights()[li].pdf_li(previous_p, hit.p);
-                            power_heuristic(previous_pdf, light_pdf)
-                        }
-                        None => 1.0,
-                    }
-                };
-                radiance += beta * le * weight;
-            }
-
-            // Each decision reads its own fixed dimension of this vertex's block, so no branch
-            // shifts a dimension; a vertex that takes no decision (a mirror before roulette
-            // starts) draws nothing.
-            let mut bounce = BounceValues::new(dim::bounce(depth));
-            let bsdf = &scene.bsdf_at(&hit);
-            let frame = Frame::from_normal(hit.ns);
-            let wo = frame.to_local(wo_world);
-
-            // ---- next-event estimation ------------------------------------------------------
-            if bsdf.has_non_delta() {
-                if let Some((li, pmf, _)) = lights.sample(bounce.value(stream, dim::LIGHT_CHOICE)) {
-                    let light = &lights.lights()[li];
-                    let u_light = bounce.pair(stream, dim::LIGHT_POSITION);
-                    if let Some(ls) = light.sample_li(hit.p, u_light) {
-                        // Reflection only on the side of the geometric normal the viewer is on.
-                        let same_side = ls.wi.dot(hit.ng) * wo_world.dot(hit.ng) > 0.0;
-                        if same_side && ls.pdf > 0.0 && ls.value.max_element() > 0.0 {
-                            let wi = frame.to_local(ls.wi);
-                            let f = bsdf.eval(wo, wi, TransportMode::Radiance) * wi.z.abs();
-                            if f.max_element() > 0.0 {
-                                let n_light = if light.is_delta() { None } else { Some(ls.n) };
-                                counts.shadow += 1;
-                                if !scene.occluded(&Ray::shadow(hit.p, hit.ng, ls.p, n_light)) {
-                                    let light_pdf = pmf * ls.pdf;
-                                    let w = if ls.delta {
-                                        1.0
-                                    } else {
-                                        power_heuristic(light_pdf, bsdf.pdf(wo, wi))
-                                    };
-                                    radiance += beta * f * ls.value * (w / light_pdf);
-                                }
-                            }
-                        }
-                    }
+            let step = self.vertex(scene, &mut path, &hit, stream, counts);
+            if let Some(light) = step.light {
+                if !scene.occluded(&light.segment) {
+                    path.radiance += light.value;
                 }
             }
-
-            // ---- BSDF sampling ----------------------------------------------------------------
-            let inputs = bsdf.sample_inputs();
-            let u_lobe = if inputs.lobe {
-                bounce.value(stream, dim::BSDF_LOBE)
-            } else {
-                0.0
-            };
-            let u_direction = if inputs.direction {
-                bounce.pair(stream, dim::BSDF_DIRECTION)
-            } else {
-                Vec2::ZERO
-            };
-            let Some(bs) = bsdf.sample(wo, u_lobe, u_direction, TransportMode::Radiance) else {
-                break;
-            };
-            let wi_world = frame.to_world(bs.wi);
-            // Non-transmissive lobes must stay on the viewer's side of the true surface.
-            if !bs.delta && wi_world.dot(hit.ng) * wo_world.dot(hit.ng) <= 0.0 {
+            if !step.continues {
                 break;
             }
-            beta *= bs.weight;
-            if bs.delta {
-                eta_squared *= bsdf.refraction_eta_squared(wo, bs.wi);
-            }
-            if !(beta.max_element() > 0.0) || !beta.is_finite() {
-                break;
-            }
-            previous_specular = bs.delta;
-            previous_pdf = bs.pdf;
-            previous_p = hit.p;
-
-            // ---- Russian roulette -------------------------------------------------------------
-            if depth >= ROULETTE_START {
-                let q = (beta * eta_squared).max_element().min(1.0);
-                if bounce.value_alone(stream, dim::ROULETTE) >= q {
-                    break;
-                }
-                beta /= q;
-            }
-            if depth + 1 == depth_limit && self.max_depth.is_none() {
-                counts.capped_paths += 1;
-            }
-            ray = Ray::spawn(hit.p, hit.ng, wi_world);
         }
-        radiance
+        path.radiance
     }
+
+    /// Vertices after which a path ends: the cap, or [`SAFETY_DEPTH`].
+    #[inline(always)]
+    fn depth_limit(&self) -> u32 {
+        self.max_depth.unwrap_or(SAFETY_DEPTH).min(SAFETY_DEPTH)
+    }
+
+    /// One vertex of the estimator at `hit`, the closest hit of `path.ray`: the emitted radiance
+    /// (added to `path.radiance`), next-event estimation (returned as the term its shadow
+    /// segment lets through, for the caller to trace and add before the next vertex, so packets
+    /// of many paths' segments can be traced together), BSDF sampling and roulette (`path`
+    /// becomes the next vertex's, or the step says the path ends).
+    #[inline(always)]
+    fn vertex(
+        &self,
+        scene: &Scene,
+        path: &mut CameraPath,
+        hit: &SurfaceHit,
+        stream: &mut SampleStream,
+        counts: &mut RayCounts,
+    ) -> VertexStep {
+        let lights = scene.lights();
+        let depth = path.depth;
+        let mut step = VertexStep {
+            light: None,
+            continues: false,
+        };
+        let wo_world = -path.ray.dir.normalize();
+        path.add_emitted(scene, hit, wo_world);
+
+        // Each decision reads its own fixed dimension of this vertex's block, so no branch
+        // shifts a dimension; a vertex that takes no decision (a mirror before roulette
+        // starts) draws nothing.
+        let mut bounce = BounceValues::new(dim::bounce(depth));
+        let bsdf = &scene.bsdf_at(hit);
+        let frame = Frame::from_normal(hit.ns);
+        let wo = frame.to_local(wo_world);
+
+        // ---- next-event estimation ------------------------------------------------------------
+        if bsdf.has_non_delta() {
+            if let Some((li, pmf, _)) = lights.sample(bounce.value(stream, dim::LIGHT_CHOICE)) {
+                let light = &lights.lights()[li];
+                let u_light = bounce.pair(stream, dim::LIGHT_POSITION);
+                if let Some(ls) = light.sample_li(hit.p, u_light) {
+                    // Reflection only on the side of the geometric normal the viewer is on.
+                    let same_side = ls.wi.dot(hit.ng) * wo_world.dot(hit.ng) > 0.0;
+                    if same_side && ls.pdf > 0.0 && ls.value.max_element() > 0.0 {
+                        let wi = frame.to_local(ls.wi);
+                        let f = bsdf.eval(wo, wi, TransportMode::Radiance) * wi.z.abs();
+                        if f.max_element() > 0.0 {
+                            let n_light = if light.is_delta() { None } else { Some(ls.n) };
+                            counts.shadow += 1;
+                            let light_pdf = pmf * ls.pdf;
+                            let w = if ls.delta {
+                                1.0
+                            } else {
+                                power_heuristic(light_pdf, bsdf.pdf(wo, wi))
+                            };
+                            step.light = Some(LightThrough {
+                                segment: Ray::shadow(hit.p, hit.ng, ls.p, n_light),
+                                value: path.beta * f * ls.value * (w / light_pdf),
+                            });
+                        }
+                    }
+                }
+            }
+        }
+
+        // ---- BSDF sampling --------------------------------------------------------------------
+        let inputs = bsdf.sample_inputs();
+        let u_lobe = if inputs.lobe {
+            bounce.value(stream, dim::BSDF_LOBE)
+        } else {
+            0.0
+        };
+        let u_direction = if inputs.direction {
+            bounce.pair(stream, dim::BSDF_DIRECTION)
+        } else {
+            Vec2::ZERO
+        };
+        let Some(bs) = bsdf.sample(wo, u_lobe, u_direction, TransportMode::Radiance) else {
+            return step;
+        };
+        let wi_world = frame.to_world(bs.wi);
+        // Non-transmissive lobes must stay on the viewer's side of the true surface.
+        if !bs.delta && wi_world.dot(hit.ng) * wo_world.dot(hit.ng) <= 0.0 {
+            return step;
+        }
+        path.beta *= bs.weight;
+        if bs.delta {
+            path.eta_squared *= bsdf.refraction_eta_squared(wo, bs.wi);
+        }
+        if !(path.beta.max_element() > 0.0) || !path.beta.is_finite() {
+            return step;
+        }
+        path.previous_specular = bs.delta;
+        path.previous_pdf = bs.pdf;
+        path.previous_p = hit.p;
+
+        // ---- Russian roulette -----------------------------------------------------------------
+        if depth >= ROULETTE_START {
+            let q = (path.beta * path.eta_squared).max_element().min(1.0);
+            if bounce.value_alone(stream, dim::ROULETTE) >= q {
+                return step;
+            }
+            path.beta /= q;
+        }
+        if depth + 1 == self.depth_limit() && self.max_depth.is_none() {
+            counts.capped_paths += 1;
+        }
+        path.ray = Ray::spawn(hit.p, hit.ng, wi_world);
+        path.depth += 1;
+        step.continues = true;
+        step
+    }
+}
+
+/// A vertex the lanes can take ([`lanes::diffuse_vertices`]): an untextured Lambertian surface
+/// whose bounce block the sampler gives at once, the light chosen for it an area light.
+struct DiffuseLane<'a> {
+    albedo: Vec3,
+    values: [f32; 8],
+    light: &'a AreaLight,
+    pmf: f32,
+}
+
+/// The [`DiffuseLane`] of `path`'s vertex at `hit`, if it is one.
+#[inline(always)]
+fn diffuse_lane<'a>(
+    scene: &'a Scene,
+    path: &CameraPath,
+    hit: &SurfaceHit,
+    stream: &SampleStream,
+) -> Option<DiffuseLane<'a>> {
+    let albedo = scene.material(hit.material).plain_diffuse()?;
+    let values = stream.block8(dim::bounce(path.depth))?;
+    let lights = scene.lights();
+    let (li, pmf, _) = lights.sample(values[dim::LIGHT_CHOICE as usize])?;
+    match &lights.lights()[li] {
+        Light::Area(light) => Some(DiffuseLane {
+            albedo,
+            values,
+            light,
+            pmf,
+        }),
+        _ => None,
+    }
+}
+
+impl DiffuseLane<'_> {
+    /// Writes this vertex into lane `d` of `inputs`.
+    #[inline(always)]
+    fn fill(&self, inputs: &mut DiffuseInputs, d: usize, path: &CameraPath, hit: &SurfaceHit) {
+        inputs.dir.set(d, path.ray.dir);
+        inputs.p.set(d, hit.p);
+        inputs.ng.set(d, hit.ng);
+        inputs.ns.set(d, hit.ns);
+        inputs.albedo.set(d, self.albedo);
+        inputs.beta.set(d, path.beta);
+        inputs.eta_squared[d] = path.eta_squared;
+        inputs.roulette[d] = path.depth >= ROULETTE_START;
+        for (offset, value) in self.values.iter().enumerate() {
+            inputs.u[offset][d] = *value;
+        }
+        inputs.set_light(d, self.light, self.pmf);
+    }
+}
+
+/// What a camera path carries from one vertex to the next.
+#[derive(Clone, Copy, Debug)]
+struct CameraPath {
+    /// The ray to the next vertex.
+    ray: Ray,
+    /// The estimate so far.
+    radiance: Vec3,
+    /// Throughput β.
+    beta: Vec3,
+    /// State of the previous vertex, for the MIS weight of an emitter hit by BSDF sampling.
+    previous_specular: bool,
+    previous_pdf: f32,
+    previous_p: Vec3,
+    /// η² of the refractions so far, for roulette (see the module doc).
+    eta_squared: f32,
+    /// Vertices so far.
+    depth: u32,
+}
+
+impl CameraPath {
+    /// Adds the radiance `hit` emits toward `wo_world` (one-sided, along the geometric normal),
+    /// weighted against the previous vertex's light sample by MIS.
+    #[inline(always)]
+    fn add_emitted(&mut self, scene: &Scene, hit: &SurfaceHit, wo_world: Vec3) {
+        let material = scene.material(hit.material);
+        if material.is_emissive() && wo_world.dot(hit.ng) > 0.0 {
+            let lights = scene.lights();
+            let le = material.emission;
+            let weight = if self.previous_specular {
+                1.0
+            } else {
+                match lights.light_of_triangle(hit.triangle) {
+                    Some(li) => {
+                        let light_pdf =
+                            lights.pmf(li) * lights.lights()[li].pdf_li(self.previous_p, hit.p);
+                        power_heuristic(self.previous_pdf, light_pdf)
+                    }
+                    None => 1.0,
+                }
+            };
+            self.radiance += self.beta * le * weight;
+        }
+    }
+
+    #[inline(always)]
+    fn new(ray: Ray) -> Self {
+        CameraPath {
+            ray,
+            radiance: Vec3::ZERO,
+            beta: Vec3::ONE,
+            previous_specular: true,
+            previous_pdf: 0.0,
+            previous_p: ray.origin,
+            eta_squared: 1.0,
+            depth: 0,
+        }
+    }
+}
+
+/// Next-event estimation's term at a vertex: `value` reaches the path if `segment` is clear.
+#[derive(Clone, Copy, Debug)]
+struct LightThrough {
+    segment: Ray,
+    value: Vec3,
+}
+
+/// What [`PathTracer::vertex`] leaves to its caller.
+struct VertexStep {
+    /// The light sample's shadow segment and term, if it has one.
+    light: Option<LightThrough>,
+    /// Whether the path goes on (its ray is the next vertex's).
+    continues: bool,
 }
 
 /// The sampler values of one vertex's bounce block (dimensions `first ..= first + 7`, see
@@ -285,6 +578,92 @@ impl BounceValues {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::camera::Camera;
+    use crate::light::{PointLightDesc, SpotLightDesc};
+    use crate::sampling::{Sampler, SamplerKind};
+
+    /// The scenes of the wavefront test: the Cornell box (every vertex in the lanes but the
+    /// light's), the same lit also by a point and a spot light (their choices leave the lanes),
+    /// and the mirror-and-glass, Phong and textured boxes (mixed lanes and scalar vertices).
+    fn wavefront_scenes() -> Vec<Scene> {
+        let mut lit = crate::scene::load::load_embedded("cornell-box").unwrap();
+        lit.point_lights.push(PointLightDesc {
+            position: Vec3::new(0.3, 1.2, 0.2),
+            intensity: Vec3::splat(2.0),
+        });
+        lit.spot_lights.push(SpotLightDesc {
+            position: Vec3::new(-0.5, 1.5, 0.5),
+            target: Vec3::new(0.0, 0.0, 0.0),
+            intensity: Vec3::splat(3.0),
+            cone_angle_degrees: 40.0,
+            falloff_start_degrees: 30.0,
+        });
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+        let mut scenes = vec![
+            Scene::embedded("cornell-box").unwrap(),
+            Scene::new(lit).unwrap(),
+        ];
+        for name in ["cornell-specular", "cornell-glossy", "textured"] {
+            scenes.push(Scene::load(&dir.join(name)).unwrap());
+        }
+        scenes
+    }
+
+    /// The wavefront gives every path bitwise the value and the ray counts that the path traced
+    /// alone gets ([`PathTracer::radiance`]), for wavefronts shorter and longer than its lanes,
+    /// with and without a depth cap (whose capped paths are counted alike).
+    #[test]
+    fn the_wavefront_is_each_path_alone() {
+        let mut diffuse_scenes = 0;
+        for scene in wavefront_scenes() {
+            let (w, h) = (24u32, 20u32);
+            let camera = Camera::new(scene.camera(), w, h).unwrap();
+            let sampler = Sampler::new(SamplerKind::Sobol, 7, (w, h));
+            for (tracer, n) in [
+                (PathTracer::new(None), w * h),
+                (PathTracer::new(None), 1),
+                (PathTracer::new(None), WAVEFRONT as u32 + 1),
+                (PathTracer::new(Some(3)), w * h),
+                (PathTracer::new(Some(0)), 5),
+            ] {
+                for index in [0u32, 5] {
+                    let mut rays = Vec::new();
+                    let mut streams = Vec::new();
+                    for i in 0..n {
+                        let (x, y) = (i % w, (i / w) % h);
+                        let mut stream = sampler.pixel_sample(x, y, index);
+                        stream.seek(dim::FILM);
+                        let film = Vec2::new(x as f32, y as f32) + stream.next_2d();
+                        rays.push(camera.generate_ray(film));
+                        streams.push(stream);
+                    }
+                    let mut alone = RayCounts::default();
+                    let expected: Vec<Vec3> = rays
+                        .iter()
+                        .zip(streams.clone().iter_mut())
+                        .map(|(ray, stream)| tracer.radiance(&scene, *ray, stream, &mut alone))
+                        .collect();
+                    let mut together = RayCounts::default();
+                    let mut out = vec![Vec3::NAN; rays.len()];
+                    tracer.radiance_wavefront(&scene, &rays, &mut streams, &mut together, &mut out);
+                    for (i, (a, b)) in out.iter().zip(&expected).enumerate() {
+                        assert_eq!(
+                            a.to_array().map(f32::to_bits),
+                            b.to_array().map(f32::to_bits),
+                            "{}: path {i} of {n}: {a} against {b}",
+                            scene.name()
+                        );
+                    }
+                    assert_eq!(together, alone, "{}", scene.name());
+                    if expected.iter().any(|v| v.max_element() > 0.0) && n > 1 {
+                        diffuse_scenes += 1;
+                    }
+                }
+            }
+        }
+        // Not all black: the comparison compared light.
+        assert!(diffuse_scenes >= 30, "{diffuse_scenes}");
+    }
 
     #[test]
     fn power_heuristic_limits() {
