@@ -52,9 +52,11 @@ _Static_assert(RTC_MAX_INSTANCE_LEVEL_COUNT == 1, "one instance level in rd_hit"
                    #ORH " holds an " #TRH)
 RD_CHECK_LAYOUTS(rd_ray, rd_hit, rd_rayhit, RTCRay, RTCHit, RTCRayHit);
 RD_CHECK_LAYOUTS(rd_ray8, rd_hit8, rd_rayhit8, RTCRay8, RTCHit8, RTCRayHit8);
+RD_CHECK_LAYOUTS(rd_ray16, rd_hit16, rd_rayhit16, RTCRay16, RTCHit16, RTCRayHit16);
 #if defined(RTC_GEOMETRY_INSTANCE_ARRAY)
 _Static_assert(RD_SAME_FIELD(rd_hit, inst_prim_id, RTCHit, instPrimID) &&
-                   RD_SAME_FIELD(rd_hit8, inst_prim_id, RTCHit8, instPrimID),
+                   RD_SAME_FIELD(rd_hit8, inst_prim_id, RTCHit8, instPrimID) &&
+                   RD_SAME_FIELD(rd_hit16, inst_prim_id, RTCHit16, instPrimID),
                "inst_prim_id at Embree 4's instPrimID");
 #endif
 _Static_assert(RTC_INVALID_GEOMETRY_ID == RD_INVALID_ID, "invalid geometry id");
@@ -349,5 +351,51 @@ void rd_occluded8(rd_scene *scene, rd_ray8 *packets, size_t count, bool coherent
         rtcOccluded8(valid, s, &context, r);
 #endif
     }
+    RD_FLOAT_ENV_LEAVE;
+}
+
+static inline void rd_valid16(int valid[16], const rd_ray16 *p) {
+    for (int i = 0; i < 16; i++) valid[i] = p->tnear[i] <= p->tfar[i] ? -1 : 0;
+}
+
+void rd_intersect16(rd_scene *scene, rd_rayhit16 *packet) {
+    RTCScene s = (RTCScene)scene;
+    _Alignas(64) int valid[16];
+    rd_valid16(valid, &packet->ray);
+    struct RTCRayHit16 *rh = (struct RTCRayHit16 *)packet;
+#if RTC_VERSION_MAJOR >= 4
+    struct RTCIntersectArguments args;
+    rtcInitIntersectArguments(&args);
+    args.flags = RD_QUERY_FLAGS(false);
+    RD_FLOAT_ENV_ENTER;
+    rtcIntersect16(valid, s, rh, &args);
+#else
+    struct RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    context.flags = RD_QUERY_FLAGS(false);
+    RD_FLOAT_ENV_ENTER;
+    rtcIntersect16(valid, s, &context, rh);
+#endif
+    RD_FLOAT_ENV_LEAVE;
+}
+
+void rd_occluded16(rd_scene *scene, rd_ray16 *packet) {
+    RTCScene s = (RTCScene)scene;
+    _Alignas(64) int valid[16];
+    rd_valid16(valid, packet);
+    struct RTCRay16 *r = (struct RTCRay16 *)packet;
+#if RTC_VERSION_MAJOR >= 4
+    struct RTCOccludedArguments args;
+    rtcInitOccludedArguments(&args);
+    args.flags = RD_QUERY_FLAGS(false);
+    RD_FLOAT_ENV_ENTER;
+    rtcOccluded16(valid, s, r, &args);
+#else
+    struct RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    context.flags = RD_QUERY_FLAGS(false);
+    RD_FLOAT_ENV_ENTER;
+    rtcOccluded16(valid, s, &context, r);
+#endif
     RD_FLOAT_ENV_LEAVE;
 }

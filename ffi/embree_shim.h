@@ -83,6 +83,24 @@ typedef struct rd_rayhit8 {
     rd_hit8 hit;
 } rd_rayhit8;
 
+/* RTCRay16, RTCHit16, RTCRayHit16: the 16-wide forms, as the 8-wide ones. 64-byte aligned. */
+typedef struct __attribute__((aligned(64))) rd_ray16 {
+    float org_x[16], org_y[16], org_z[16], tnear[16];
+    float dir_x[16], dir_y[16], dir_z[16], time[16];
+    float tfar[16];
+    uint32_t mask[16], id[16], flags[16];
+} rd_ray16;
+
+typedef struct __attribute__((aligned(64))) rd_hit16 {
+    float ng_x[16], ng_y[16], ng_z[16], u[16], v[16];
+    uint32_t prim_id[16], geom_id[16], inst_id[16], inst_prim_id[16];
+} rd_hit16;
+
+typedef struct rd_rayhit16 {
+    rd_ray16 ray;
+    rd_hit16 hit;
+} rd_rayhit16;
+
 /* What the loaded Embree library was built with (rtcGetDeviceProperty). */
 typedef struct rd_device_properties {
     int64_t version;                   /* e.g. 31305 */
@@ -143,6 +161,11 @@ void rd_intersect8(rd_scene *scene, rd_rayhit8 *packets, size_t count, bool cohe
 /* Occlusion of `count` packets, in place (rtcOccluded8): an active lane is occluded iff its
  * tfar is -inf afterwards; inactive lanes are untouched. */
 void rd_occluded8(rd_scene *scene, rd_ray8 *packets, size_t count, bool coherent);
+
+/* One 16-wide packet's closest hits / occlusion, as rd_intersect8 / rd_occluded8 (incoherent
+ * rays: a path tracer's wavefront). */
+void rd_intersect16(rd_scene *scene, rd_rayhit16 *packet);
+void rd_occluded16(rd_scene *scene, rd_ray16 *packet);
 
 #ifdef __cplusplus
 }

@@ -702,6 +702,125 @@ impl Accel {
     }
 }
 
+/// Sixteen rays in Embree's 16-wide layout, written lane by lane and traced as one packet
+/// ([`Accel::intersect16`], [`Accel::occluded16`]): the path tracer's wavefront
+/// (`integrator::path`), whose lanes are 16 independent paths. A new packet has every lane
+/// inactive; a lane set to an untraceable ray stays inactive (a miss, not occluded).
+#[derive(Clone)]
+pub struct Packet16 {
+    raw: sys::rd_rayhit16,
+}
+
+impl Default for Packet16 {
+    fn default() -> Self {
+        Packet16::new()
+    }
+}
+
+impl Packet16 {
+    /// Every lane inactive (`tnear > tfar`), with finite contents and no hit.
+    #[inline(always)]
+    pub fn new() -> Packet16 {
+        Packet16 {
+            raw: sys::rd_rayhit16 {
+                ray: sys::rd_ray16 {
+                    org_x: [0.0; 16],
+                    org_y: [0.0; 16],
+                    org_z: [0.0; 16],
+                    tnear: [1.0; 16],
+                    dir_x: [0.0; 16],
+                    dir_y: [0.0; 16],
+                    dir_z: [1.0; 16],
+                    time: [0.0; 16],
+                    tfar: [0.0; 16],
+                    mask: [u32::MAX; 16],
+                    id: [0; 16],
+                    flags: [0; 16],
+                },
+                hit: sys::rd_hit16 {
+                    ng_x: [0.0; 16],
+                    ng_y: [0.0; 16],
+                    ng_z: [0.0; 16],
+                    u: [0.0; 16],
+                    v: [0.0; 16],
+                    prim_id: [sys::RD_INVALID_ID; 16],
+                    geom_id: [sys::RD_INVALID_ID; 16],
+                    inst_id: [sys::RD_INVALID_ID; 16],
+                    inst_prim_id: [sys::RD_INVALID_ID; 16],
+                },
+            },
+        }
+    }
+
+    /// Lane `lane` (< 16) carries `ray`, with no hit yet; an untraceable ray makes it inactive.
+    #[inline(always)]
+    pub fn set(&mut self, lane: usize, ray: &Ray) {
+        let r = if checked_traceable(ray) {
+            ray
+        } else {
+            &INACTIVE_LANE
+        };
+        let p = &mut self.raw;
+        p.ray.org_x[lane] = r.origin.x;
+        p.ray.org_y[lane] = r.origin.y;
+        p.ray.org_z[lane] = r.origin.z;
+        p.ray.tnear[lane] = r.t_min;
+        p.ray.dir_x[lane] = r.dir.x;
+        p.ray.dir_y[lane] = r.dir.y;
+        p.ray.dir_z[lane] = r.dir.z;
+        p.ray.tfar[lane] = r.t_max;
+        p.hit.geom_id[lane] = sys::RD_INVALID_ID;
+        p.hit.inst_id[lane] = sys::RD_INVALID_ID;
+    }
+
+    /// Lane `lane` inactive.
+    #[inline(always)]
+    pub fn clear(&mut self, lane: usize) {
+        self.set(lane, &INACTIVE_LANE);
+    }
+
+    /// The closest hit of lane `lane` after [`Accel::intersect16`] (None: a miss or inactive).
+    #[inline(always)]
+    pub fn hit(&self, lane: usize) -> Option<Hit> {
+        let p = &self.raw;
+        (p.hit.geom_id[lane] != sys::RD_INVALID_ID).then(|| Hit {
+            t: p.ray.tfar[lane],
+            u: p.hit.u[lane],
+            v: p.hit.v[lane],
+            ng: Vec3::new(p.hit.ng_x[lane], p.hit.ng_y[lane], p.hit.ng_z[lane]),
+            geom_id: p.hit.geom_id[lane],
+            prim_id: p.hit.prim_id[lane],
+        })
+    }
+
+    /// Whether lane `lane`'s segment was blocked, after [`Accel::occluded16`] (Embree sets an
+    /// occluded lane's tfar to −∞; an inactive lane keeps tfar = 0, a traceable ray tfar ≥ 0).
+    #[inline(always)]
+    pub fn occluded(&self, lane: usize) -> bool {
+        self.raw.ray.tfar[lane] < 0.0
+    }
+}
+
+impl Accel {
+    /// The closest hits of `packet`'s active lanes (`rtcIntersect16`, incoherent).
+    #[inline(always)]
+    pub fn intersect16(&self, packet: &mut Packet16) {
+        // SAFETY: the scene is committed and live for `&self`; `packet.raw` is a 64-byte-aligned
+        // `RTCRayHit16` (layout checked by the shim's _Static_asserts) whose every input field
+        // is set (`Packet16::new` and `set`); Embree writes only inside it.
+        unsafe { sys::rd_intersect16(self.scene.0.as_ptr(), &mut packet.raw) }
+    }
+
+    /// Occlusion of `packet`'s active lanes (`rtcOccluded16`, incoherent); the hit fields are
+    /// not used.
+    #[inline(always)]
+    pub fn occluded16(&self, packet: &mut Packet16) {
+        // SAFETY: as in `intersect16`; `rd_rayhit16` begins with its `rd_ray16`, the
+        // `RTCRay16` that Embree reads and whose tfar it writes.
+        unsafe { sys::rd_occluded16(self.scene.0.as_ptr(), &mut packet.raw.ray) }
+    }
+}
+
 /// The closest hits of packet `p`'s first `hits.len()` (≤ 8) lanes. Every lane's fields are
 /// read (all are initialised) and `then_some` picks the variant, so the compiler can select
 /// instead of branching: incoherent rays hit and miss unpredictably.

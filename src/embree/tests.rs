@@ -244,6 +244,61 @@ fn batches_equal_single_rays() {
     assert!(n_hits > 100 && n_hits < rays.len());
 }
 
+/// The 16-wide packets ([`Packet16`]) answer as single rays, untraceable and cleared lanes as
+/// misses that are not occluded; a packet reused for the next rays keeps nothing of the last.
+#[test]
+fn packets_of_16_equal_single_rays() {
+    let accel = small_mesh();
+    let mut rays = random_rays(16 * 150, 13);
+    // Untraceable rays at a few lanes.
+    for i in (5..rays.len()).step_by(37) {
+        rays[i].dir = Vec3::ZERO;
+    }
+    let mut packet = Packet16::new();
+    let (mut n_hits, mut bitwise) = (0, 0);
+    for (c, chunk) in rays.chunks(16).enumerate() {
+        // The last lanes of every third packet left inactive.
+        let used = if c % 3 == 2 { 11 } else { 16 };
+        for lane in 0..16 {
+            if lane < used {
+                packet.set(lane, &chunk[lane]);
+            } else {
+                packet.clear(lane);
+            }
+        }
+        accel.intersect16(&mut packet);
+        for (lane, r) in chunk.iter().enumerate() {
+            let single = if lane < used {
+                accel.intersect(r)
+            } else {
+                None
+            };
+            match (single, packet.hit(lane)) {
+                (None, None) => {}
+                (Some(a), Some(b)) => {
+                    n_hits += 1;
+                    bitwise += usize::from(a == b);
+                    assert_eq!((a.geom_id, a.prim_id), (b.geom_id, b.prim_id), "ray {lane}");
+                    assert!((a.t - b.t).abs() <= 1e-5 * a.t.max(1.0), "ray {lane}");
+                }
+                (a, b) => panic!("packet {c} lane {lane}: single {a:?} packet {b:?}"),
+            }
+        }
+        for lane in 0..16 {
+            if lane < used {
+                packet.set(lane, &chunk[lane]);
+            }
+        }
+        accel.occluded16(&mut packet);
+        for (lane, r) in chunk.iter().enumerate() {
+            let single = lane < used && accel.occluded(r);
+            assert_eq!(packet.occluded(lane), single, "packet {c} lane {lane}");
+        }
+    }
+    assert!(n_hits > 300 && n_hits < rays.len(), "{n_hits}");
+    eprintln!("{bitwise} of {n_hits} hits bitwise the single-ray kernel's");
+}
+
 #[test]
 fn rayon_queries_equal_serial_queries() {
     let accel = small_mesh();

@@ -35,9 +35,13 @@ use crate::simd;
 use glam::{Vec2, Vec3};
 use lanes::{DiffuseInputs, DiffuseOutputs};
 
-/// Paths a wavefront advances together ([`PathTracer::radiance_wavefront`]): two of Embree's
-/// 8-wide packets.
+/// Paths a wavefront advances together ([`PathTracer::radiance_wavefront`]): one of Embree's
+/// 16-wide packets.
 pub const WAVEFRONT: usize = 16;
+const _: () = assert!(
+    WAVEFRONT == 16,
+    "the wavefront's rays are one 16-wide Embree packet"
+);
 
 /// Vertices after which a path is cut even if roulette has not ended it; counted when it happens.
 pub const SAFETY_DEPTH: u32 = 1024;
@@ -155,6 +159,7 @@ impl PathTracer {
         let mut next = 0;
         let mut slot = [FREE; WAVEFRONT];
         let mut paths = [CameraPath::new(Ray::new(Vec3::ZERO, Vec3::Z)); WAVEFRONT];
+        let mut packet = crate::embree::Packet16::new();
         loop {
             // The lanes' rays, free lanes refilled first (in lane order: deterministic).
             let mut lane_of = [0usize; WAVEFRONT];
@@ -177,7 +182,7 @@ impl PathTracer {
             }
             counts.closest += m as u64;
             let mut hits = [None; WAVEFRONT];
-            scene.intersect_batch(&wave[..m], &mut hits[..m]);
+            scene.intersect16(&mut packet, &wave[..m], &mut hits[..m]);
             let mut segments = [Ray::new(Vec3::ZERO, Vec3::Z); WAVEFRONT];
             let mut through = [Vec3::ZERO; WAVEFRONT];
             let mut segment_lane = [0usize; WAVEFRONT];
@@ -240,7 +245,7 @@ impl PathTracer {
                 }
             }
             let mut occluded = [false; WAVEFRONT];
-            scene.occluded_batch(&segments[..k], &mut occluded[..k]);
+            scene.occluded16(&mut packet, &segments[..k], &mut occluded[..k]);
             for i in 0..k {
                 if !occluded[i] {
                     paths[segment_lane[i]].radiance += through[i];
@@ -419,7 +424,7 @@ fn diffuse_lane<'a>(
     stream: &SampleStream,
 ) -> Option<DiffuseLane<'a>> {
     let albedo = scene.material(hit.material).plain_diffuse()?;
-    let values = stream.block8(dim::bounce(path.depth))?;
+    let values = stream.block8_wide(dim::bounce(path.depth))?;
     let lights = scene.lights();
     let (li, pmf, _) = lights.sample(values[dim::LIGHT_CHOICE as usize])?;
     match &lights.lights()[li] {
@@ -611,7 +616,11 @@ mod tests {
 
     /// The wavefront gives every path bitwise the value and the ray counts that the path traced
     /// alone gets ([`PathTracer::radiance`]), for wavefronts shorter and longer than its lanes,
-    /// with and without a depth cap (whose capped paths are counted alike).
+    /// with and without a depth cap (whose capped paths are counted alike). The lanes' own
+    /// arithmetic is the scalar vertex's by construction; the hits are bitwise the same only
+    /// because Embree's 16-wide kernel gives its single-ray kernel's hits, as Debian 12's
+    /// Embree 3.13.5 does (`embree::tests::packets_of_16_equal_single_rays` prints how many of
+    /// its hits agree bitwise): a library whose kernels round differently fails here first.
     #[test]
     fn the_wavefront_is_each_path_alone() {
         let mut diffuse_scenes = 0;

@@ -324,6 +324,21 @@ impl SampleStream {
         None
     }
 
+    /// [`SampleStream::block8`] for a caller compiled for AVX-512 (the path tracer's wavefront):
+    /// the seeds' 64-bit multiplies in AVX-512DQ where the CPU has it, inlined there.
+    #[inline(always)]
+    pub fn block8_wide(&self, first: u32) -> Option<[f32; 8]> {
+        #[cfg(target_arch = "x86_64")]
+        if let Generator::Sobol(g) = &self.generator {
+            if first <= sobol::SOBOL_DIMENSIONS - 8 && crate::simd::avx512() {
+                // SAFETY: `avx512` has checked that the CPU has AVX2 and AVX-512F, DQ and VL.
+                #[allow(unsafe_code)]
+                return Some(unsafe { g.block8_avx512(first) });
+            }
+        }
+        self.block8(first)
+    }
+
     /// Asks the CPU to bring the memory of the first bounce block's values (dimensions
     /// `bounce(0) ..`) into cache now, so that they are there when the path's first vertex
     /// reads them (after the camera ray has been traced): the `sobol` sampler's four byte-table

@@ -310,6 +310,64 @@ impl Scene {
         }
     }
 
+    /// `hits[l] = self.intersect(&rays[l])` for up to 16 rays, traced as one 16-wide packet
+    /// (the path tracer's wavefront); through `packet`, the caller's, whose lanes past
+    /// `rays.len()` are made inactive.
+    #[inline(always)]
+    pub fn intersect16(
+        &self,
+        packet: &mut crate::embree::Packet16,
+        rays: &[Ray],
+        hits: &mut [Option<SurfaceHit>],
+    ) {
+        let n = rays.len().min(hits.len()).min(16);
+        if self.cutouts {
+            for (h, ray) in hits[..n].iter_mut().zip(rays) {
+                *h = self.intersect(ray);
+            }
+            return;
+        }
+        for lane in 0..16 {
+            match rays.get(lane) {
+                Some(ray) if lane < n => packet.set(lane, ray),
+                _ => packet.clear(lane),
+            }
+        }
+        self.accel.intersect16(packet);
+        for (lane, (h, ray)) in hits[..n].iter_mut().zip(rays).enumerate() {
+            *h = packet
+                .hit(lane)
+                .map(|hit| self.surface_hit(ray, hit.prim_id, hit.u, hit.v, hit.t));
+        }
+    }
+
+    /// `occluded[l] = self.occluded(&segments[l])` for up to 16 segments, as one 16-wide packet.
+    #[inline(always)]
+    pub fn occluded16(
+        &self,
+        packet: &mut crate::embree::Packet16,
+        segments: &[Ray],
+        occluded: &mut [bool],
+    ) {
+        let n = segments.len().min(occluded.len()).min(16);
+        if self.cutouts {
+            for (o, ray) in occluded[..n].iter_mut().zip(segments) {
+                *o = self.intersect(ray).is_some();
+            }
+            return;
+        }
+        for lane in 0..16 {
+            match segments.get(lane) {
+                Some(ray) if lane < n => packet.set(lane, ray),
+                _ => packet.clear(lane),
+            }
+        }
+        self.accel.occluded16(packet);
+        for (lane, o) in occluded[..n].iter_mut().enumerate() {
+            *o = packet.occluded(lane);
+        }
+    }
+
     /// True when something lies on `ray`'s segment (cut-away parts of surfaces do not count).
     #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {

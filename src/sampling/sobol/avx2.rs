@@ -108,7 +108,37 @@ impl SobolStream {
         let odd_words =
             _mm256_shuffle_ps::<0b11_01_11_01>(_mm256_castsi256_ps(low), _mm256_castsi256_ps(high));
         let seeds = _mm256_permute4x64_epi64::<0b11_01_10_00>(_mm256_castps_si256(odd_words));
+        self.block8_with_seeds(d, seeds)
+    }
 
+    /// [`SobolStream::block8`] with the eight seeds' `mix64` in one 512-bit register of 64-bit
+    /// lanes, whose multiplies AVX-512DQ has (`vpmullq`; AVX2 builds each from three 32-bit
+    /// ones): bitwise the same values (test below). For callers compiled for AVX-512 (the path
+    /// tracer's wavefront), into which it is inlined.
+    #[inline]
+    #[target_feature(enable = "avx2,avx512f,avx512dq,avx512vl")]
+    pub(crate) fn block8_avx512(&self, first: u32) -> [f32; 8] {
+        assert!(first <= SOBOL_DIMENSIONS - 8);
+        let d = first as usize;
+        let [m0, m1] = MIX64_MULTIPLIERS;
+        let eight = &MIXED_DIMENSIONS[d..d + 8];
+        // SAFETY: `eight` is 8 initialised u64 = 64 bytes; the load has no alignment requirement.
+        let words = unsafe { _mm512_loadu_si512(eight.as_ptr().cast()) };
+        let z = _mm512_xor_si512(_mm512_set1_epi64(self.key as i64), words);
+        let z = _mm512_xor_si512(z, _mm512_srli_epi64::<30>(z));
+        let z = _mm512_mullo_epi64(z, _mm512_set1_epi64(m0 as i64));
+        let z = _mm512_xor_si512(z, _mm512_srli_epi64::<27>(z));
+        let z = _mm512_mullo_epi64(z, _mm512_set1_epi64(m1 as i64));
+        let z = _mm512_xor_si512(z, _mm512_srli_epi64::<31>(z));
+        // The high words, in dimension order.
+        let seeds = _mm512_cvtepi64_epi32(_mm512_srli_epi64::<32>(z));
+        self.block8_with_seeds(d, seeds)
+    }
+
+    /// The rest of [`SobolStream::block8`], from the dimensions' scramble seeds on.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn block8_with_seeds(&self, d: usize, seeds: __m256i) -> [f32; 8] {
         // rev(sobol(i', d)): the XOR of the rows of the index's four bytes.
         let [t0, t1, t2, t3] = &REVERSED_BYTE_TABLES.0;
         let [b0, b1, b2, b3] = self.shuffled_index.to_le_bytes();
@@ -154,8 +184,13 @@ mod tests {
             for index in (0..300u32).chain([u32::MAX, 0x8000_0000, 0xdead_beef]) {
                 let stream = SobolStream::new(index.wrapping_mul(0x2c1b_3c6d), key);
                 for first in 0..=SOBOL_DIMENSIONS - 8 {
-                    // SAFETY: the CPU has AVX2 (checked above).
+                    // SAFETY: the CPU has AVX2 (checked above), and AVX-512 where the wide
+                    // form is called.
                     let block = unsafe { stream.block8(first) };
+                    if crate::simd::avx512() {
+                        let wide = unsafe { stream.block8_avx512(first) };
+                        assert_eq!(wide.map(f32::to_bits), block.map(f32::to_bits));
+                    }
                     for (j, value) in block.into_iter().enumerate() {
                         let one = stream.sample_sobol_dimension(first + j as u32);
                         assert_eq!(
