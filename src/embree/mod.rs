@@ -752,14 +752,11 @@ impl Packet16 {
         }
     }
 
-    /// Lane `lane` (< 16) carries `ray`, with no hit yet; an untraceable ray makes it inactive.
+    /// Lane `lane` (< 16) carries `ray`, with no hit yet; an untraceable ray leaves it inactive
+    /// (tested for all lanes at once before the query, [`Packet16::deactivate_untraceable`]).
     #[inline(always)]
     pub fn set(&mut self, lane: usize, ray: &Ray) {
-        let r = if checked_traceable(ray) {
-            ray
-        } else {
-            &INACTIVE_LANE
-        };
+        let r = ray;
         let p = &mut self.raw;
         p.ray.org_x[lane] = r.origin.x;
         p.ray.org_y[lane] = r.origin.y;
@@ -777,6 +774,25 @@ impl Packet16 {
     #[inline(always)]
     pub fn clear(&mut self, lane: usize) {
         self.set(lane, &INACTIVE_LANE);
+    }
+
+    /// Every lane that [`is_traceable`] refuses made inactive (`tnear > tfar`), in one loop
+    /// over the lanes that the compiler vectorises (lane by lane in `set`, the test was 2 % of
+    /// the path tracer's time in perf).
+    #[inline(always)]
+    fn deactivate_untraceable(&mut self) {
+        let r = &mut self.raw.ray;
+        for l in 0..16 {
+            let ray = Ray {
+                origin: Vec3::new(r.org_x[l], r.org_y[l], r.org_z[l]),
+                dir: Vec3::new(r.dir_x[l], r.dir_y[l], r.dir_z[l]),
+                t_min: r.tnear[l],
+                t_max: r.tfar[l],
+            };
+            let traceable = is_traceable(&ray);
+            r.tnear[l] = if traceable { r.tnear[l] } else { 1.0 };
+            r.tfar[l] = if traceable { r.tfar[l] } else { 0.0 };
+        }
     }
 
     /// The closest hit of lane `lane` after [`Accel::intersect16`] (None: a miss or inactive).
@@ -805,6 +821,7 @@ impl Accel {
     /// The closest hits of `packet`'s active lanes (`rtcIntersect16`, incoherent).
     #[inline(always)]
     pub fn intersect16(&self, packet: &mut Packet16) {
+        packet.deactivate_untraceable();
         // SAFETY: the scene is committed and live for `&self`; `packet.raw` is a 64-byte-aligned
         // `RTCRayHit16` (layout checked by the shim's _Static_asserts) whose every input field
         // is set (`Packet16::new` and `set`); Embree writes only inside it.
@@ -815,6 +832,7 @@ impl Accel {
     /// not used.
     #[inline(always)]
     pub fn occluded16(&self, packet: &mut Packet16) {
+        packet.deactivate_untraceable();
         // SAFETY: as in `intersect16`; `rd_rayhit16` begins with its `rd_ray16`, the
         // `RTCRay16` that Embree reads and whose tfar it writes.
         unsafe { sys::rd_occluded16(self.scene.0.as_ptr(), &mut packet.raw.ray) }

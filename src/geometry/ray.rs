@@ -185,14 +185,20 @@ pub fn offset_ray_origin_by_axis(p: Vec3, ng: Vec3, dir: Vec3) -> Vec3 {
 }
 
 /// One axis of [`offset_ray_origin`], scalar: coordinate `p` moved along normal component `n`
-/// (already turned to the side of the direction). The definition the SSE2 lanes are tested
-/// against, and the version other architectures and loops over lanes run.
+/// (already turned to the side of the direction). The version other architectures and loops
+/// over lanes run; it and the SSE2 lanes are tested against the definition.
 #[inline(always)]
 fn offset_axis(p: f32, n: f32) -> f32 {
     if p.abs() < ORIGIN {
         return p + FLOAT_SCALE * n;
     }
-    let of = (INT_SCALE * n).max(-INT_SCALE).min(INT_SCALE) as i32;
+    // The clamped offset's integer part, what `as i32` gives, from the bits of t + 1.5·2²³
+    // (t = the truncated offset, |t| ≤ 256 < 2²², so the sum is exact and its low mantissa
+    // bits count t from 2²²): in a loop over lanes this vectorises, where the saturating
+    // conversion of `as` was done lane by lane (3.1 % of the path tracer's wavefront in perf).
+    const MAGIC: f32 = 12_582_912.0;
+    let clamped = (INT_SCALE * n).max(-INT_SCALE).min(INT_SCALE);
+    let of = ((clamped.trunc() + MAGIC).to_bits() as i32).wrapping_sub(MAGIC.to_bits() as i32);
     let bits = p.to_bits() as i32;
     f32::from_bits(if p < 0.0 {
         bits.wrapping_sub(of)
@@ -242,14 +248,24 @@ mod tests {
         assert!(r.origin.y > 0.0);
     }
 
-    /// The offset one axis at a time ([`offset_axis`]): the SSE2 lanes must give its bits.
+    /// The offset by its definition, one axis at a time with `as i32`'s saturating conversion:
+    /// the SSE2 lanes ([`offset_ray_origin`]) and [`offset_ray_origin_by_axis`] must give its
+    /// bits.
     fn offset_by_definition(p: Vec3, ng: Vec3, dir: Vec3) -> Vec3 {
+        let axis = |p: f32, n: f32| {
+            if p.abs() < ORIGIN {
+                return p + FLOAT_SCALE * n;
+            }
+            let of = (INT_SCALE * n).max(-INT_SCALE).min(INT_SCALE) as i32;
+            let bits = p.to_bits() as i32;
+            f32::from_bits(if p < 0.0 {
+                bits.wrapping_sub(of)
+            } else {
+                bits.wrapping_add(of)
+            } as u32)
+        };
         let n = if ng.dot(dir) < 0.0 { -ng } else { ng };
-        Vec3::new(
-            offset_axis(p.x, n.x),
-            offset_axis(p.y, n.y),
-            offset_axis(p.z, n.z),
-        )
+        Vec3::new(axis(p.x, n.x), axis(p.y, n.y), axis(p.z, n.z))
     }
 
     #[test]
@@ -267,15 +283,24 @@ mod tests {
             let p = Vec3::new(next(), next(), next()) * scale;
             let n = Vec3::new(next(), next(), next()).normalize_or(Vec3::Z);
             let dir = Vec3::new(next(), next(), next());
-            let (got, want) = (
+            // Unit normals, and (every fourth) normals of any length, NaN among them, whose
+            // offsets the clamp bounds.
+            let n = match k % 8 {
+                3 => n * 1e3,
+                7 => n * f32::NAN,
+                _ => n * (1.0 + (k % 4) as f32 * 0.01),
+            };
+            let want = offset_by_definition(p, n, dir).to_array().map(f32::to_bits);
+            for got in [
                 offset_ray_origin(p, n, dir),
-                offset_by_definition(p, n, dir),
-            );
-            assert_eq!(
-                got.to_array().map(f32::to_bits),
-                want.to_array().map(f32::to_bits),
-                "p {p:?} n {n:?} dir {dir:?}"
-            );
+                offset_ray_origin_by_axis(p, n, dir),
+            ] {
+                assert_eq!(
+                    got.to_array().map(f32::to_bits),
+                    want,
+                    "p {p:?} n {n:?} dir {dir:?}"
+                );
+            }
         }
         // Axis-aligned normals, signed zeros and the boundary of the fixed offset.
         for p in [
@@ -283,13 +308,15 @@ mod tests {
             Vec3::new(-1.0 / 32.0, 2.0, -5.0),
         ] {
             for n in [Vec3::X, -Vec3::Y, Vec3::Z] {
-                let got = offset_ray_origin(p, n, Vec3::ONE)
-                    .to_array()
-                    .map(f32::to_bits);
                 let want = offset_by_definition(p, n, Vec3::ONE)
                     .to_array()
                     .map(f32::to_bits);
-                assert_eq!(got, want, "p {p:?} n {n:?}");
+                for got in [
+                    offset_ray_origin(p, n, Vec3::ONE),
+                    offset_ray_origin_by_axis(p, n, Vec3::ONE),
+                ] {
+                    assert_eq!(got.to_array().map(f32::to_bits), want, "p {p:?} n {n:?}");
+                }
             }
         }
     }
