@@ -28,7 +28,7 @@ mod lanes;
 use super::RayCounts;
 use crate::geometry::{Frame, Ray};
 use crate::light::{AreaLight, Light};
-use crate::material::TransportMode;
+use crate::material::{Bsdf, TransportMode};
 use crate::sampling::{dimensions as dim, SampleStream};
 use crate::scene::{Scene, SurfaceHit};
 use crate::simd;
@@ -406,8 +406,9 @@ impl PathTracer {
     }
 }
 
-/// A vertex the lanes can take ([`lanes::diffuse_vertices`]): an untextured Lambertian surface
-/// whose bounce block the sampler gives at once, the light chosen for it an area light.
+/// A vertex the lanes can take ([`lanes::diffuse_vertices`]): a Lambertian surface (its albedo
+/// textured or not) whose bounce block the sampler gives at once, the light chosen for it an
+/// area light.
 struct DiffuseLane<'a> {
     albedo: Vec3,
     values: [f32; 8],
@@ -423,7 +424,10 @@ fn diffuse_lane<'a>(
     hit: &SurfaceHit,
     stream: &SampleStream,
 ) -> Option<DiffuseLane<'a>> {
-    let albedo = scene.material(hit.material).plain_diffuse()?;
+    let Bsdf::Diffuse(diffuse) = scene.bsdf_at(hit) else {
+        return None;
+    };
+    let albedo = diffuse.albedo;
     let values = stream.block8_wide(dim::bounce(path.depth))?;
     let lights = scene.lights();
     let (li, pmf, _) = lights.sample(values[dim::LIGHT_CHOICE as usize])?;

@@ -328,16 +328,6 @@ impl Material {
         ))
     }
 
-    /// The albedo of an untextured Lambertian material (the path tracer's vertices in lanes,
-    /// `integrator::path::lanes`), `None` for anything else.
-    #[inline(always)]
-    pub fn plain_diffuse(&self) -> Option<Vec3> {
-        match self.bsdf {
-            Bsdf::Diffuse(d) if !self.maps.changes_bsdf() => Some(d.albedo),
-            _ => None,
-        }
-    }
-
     /// The BSDF at texture coordinates `uv`: [`Material::bsdf`] with every map applied (Kd, Ks
     /// and Ns multiplied by their texture values). Untextured materials return `bsdf` itself.
     #[inline]

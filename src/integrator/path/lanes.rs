@@ -1,5 +1,6 @@
-//! The path tracer's vertex at a plain diffuse surface (an untextured Lambertian BSDF, the light
-//! sampled an area light) for all such lanes of a wavefront at once, structure of arrays.
+//! The path tracer's vertex at a diffuse surface (a Lambertian BSDF, its albedo textured or
+//! not, the light sampled an area light) for all such lanes of a wavefront at once, structure
+//! of arrays.
 //!
 //! Why: the scalar vertex ([`super::PathTracer::vertex`]) ran about 1 070 instructions per vertex
 //! outside Embree on the Cornell box, most of them float arithmetic that every lane repeats:
