@@ -1,8 +1,8 @@
 """Where a render's cost goes, by the functions inlined into the hot code: each count of the
 binary's own code (callgrind's instructions, or perf's samples) is attributed, with
 addr2line -i, to the whole chain of functions inlined at its address, and summed by the two
-outermost of radiant's own functions below the AVX2 trampoline's closure (for example
-`vpl_sums > cull`). Called by scripts/callgrind-inlined and scripts/perf-inlined.
+outermost of radiant's own functions below the AVX2 or AVX-512 trampoline's closure (for
+example `vpl_sums > cull`). Called by scripts/callgrind-inlined and scripts/perf-inlined.
 
     inlined.py callgrind PROFILE BINARY
     inlined.py perf PERF_DATA BINARY
