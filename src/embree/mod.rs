@@ -610,7 +610,7 @@ impl Accel {
     ///
     /// # Panics
     /// If the slices differ in length (a caller bug, like `copy_from_slice`).
-    #[inline(always)]
+    #[inline]
     pub fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
         assert_eq!(
             rays.len(),
@@ -658,7 +658,6 @@ impl Accel {
     ///
     /// # Panics
     /// If the slices differ in length.
-    #[inline(always)]
     pub fn occluded_batch(&self, rays: &[Ray], occluded: &mut [bool]) {
         assert_eq!(
             rays.len(),
@@ -753,7 +752,7 @@ impl Packet16 {
     }
 
     /// Lane `lane` (< 16) carries `ray`, with no hit yet; an untraceable ray leaves it inactive
-    /// (tested for all lanes at once before the query, [`Packet16::deactivate_untraceable`]).
+    /// (tested for all lanes at once before the query, `deactivate_untraceable`).
     #[inline(always)]
     pub fn set(&mut self, lane: usize, ray: &Ray) {
         let r = ray;

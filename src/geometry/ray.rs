@@ -171,7 +171,7 @@ pub fn offset_ray_origin(p: Vec3, ng: Vec3, dir: Vec3) -> Vec3 {
     offset_ray_origin_by_axis(p, ng, dir)
 }
 
-/// [`offset_ray_origin`] one axis at a time ([`offset_axis`]), bitwise the same: for loops over
+/// [`offset_ray_origin`] one axis at a time (`offset_axis`), bitwise the same: for loops over
 /// many rays' lanes, which the compiler vectorises across the rays (the SSE2 form's intrinsics
 /// keep such a loop scalar).
 #[inline(always)]

@@ -266,7 +266,8 @@ impl Integrator {
 
     /// Radiance estimates along up to [`LANES`] camera rays of camera sample `sample`, one per
     /// stream: `out[i]` for `rays[i]`, whose residual rays are added to `residual[i]`. Instant
-    /// radiosity traces them as one wavefront (a shared VPL gather); the path tracer one by one.
+    /// radiosity traces them as one wavefront (a shared VPL gather); the path tracer one by one
+    /// (the render loop gives it whole rows instead, [`PathTracer::radiance_wavefront`]).
     /// Either way each value is bitwise what [`Integrator::radiance`] gives it alone.
     ///
     /// Always inlined, as is the path tracer below it: the render loop runs in AVX2 code, and each

@@ -115,8 +115,9 @@ impl PathTracer {
 
     /// Radiance along every ray of `rays` (`out[i]` for `rays[i]`, sampled by `streams[i]`),
     /// each bitwise what [`PathTracer::radiance`] gives it alone: the paths advance as a
-    /// wavefront of [`WAVEFRONT`] lanes, a finished path's lane taking the next ray at once, so
-    /// that each vertex's closest hits and shadow segments go to Embree as full packets.
+    /// wavefront of 16 lanes (`WAVEFRONT`), a finished path's lane taking the next ray at
+    /// once, so that each vertex's closest hits and shadow segments go to Embree as full
+    /// packets. Only as many paths as the shortest of the three slices holds are traced.
     #[inline(always)]
     pub fn radiance_wavefront(
         &self,

@@ -296,7 +296,7 @@ impl Scene {
     }
 
     /// Closest hits of many rays (batched through Embree where that is faster).
-    #[inline(always)]
+    #[inline]
     pub fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<SurfaceHit>]) {
         // Embree's hits go through a stack buffer, a chunk at a time: no allocation per call.
         const CHUNK: usize = 64;
@@ -379,7 +379,6 @@ impl Scene {
     }
 
     /// Occlusion of many segments.
-    #[inline(always)]
     pub fn occluded_batch(&self, rays: &[Ray], occluded: &mut [bool]) {
         if self.cutouts {
             for (o, ray) in occluded.iter_mut().zip(rays) {
