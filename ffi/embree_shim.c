@@ -26,7 +26,7 @@
  * header change then fails the build instead of corrupting memory). */
 #define RD_SAME_FIELD(ours, f, theirs, g) (offsetof(ours, f) == offsetof(struct theirs, g))
 _Static_assert(RTC_MAX_INSTANCE_LEVEL_COUNT == 1, "one instance level in rd_hit");
-/* The same layout checks serve the 1-wide and the 8-wide structs. */
+/* The same layout checks serve the 1-, 8- and 16-wide structs. */
 #define RD_RAY_FIELDS_MATCH(ours, theirs)                                                          \
     (RD_SAME_FIELD(ours, org_x, theirs, org_x) && RD_SAME_FIELD(ours, org_y, theirs, org_y) &&     \
      RD_SAME_FIELD(ours, org_z, theirs, org_z) && RD_SAME_FIELD(ours, tnear, theirs, tnear) &&     \

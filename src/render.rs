@@ -665,6 +665,8 @@ fn render_passes(
                         let mut splats = data.splats(row.y).iter().peekable();
                         let row_start = row.y * width as u32;
                         if let Some(tracer) = wavefront {
+                            // One camera sample per pixel and pass (`samples_per_pass`).
+                            debug_assert_eq!(per_pass, 1);
                             let index = pass.min(u32::MAX as u64) as u32;
                             row_rays.clear();
                             row_streams.clear();

@@ -17,16 +17,19 @@
 //! `RADIANT_NO_AVX2=1` in the environment forces the baseline version (read once): for
 //! comparing the two, and as a way out should a CPU misreport its features.
 //! `RADIANT_NO_AVX512=1` keeps the AVX2 version but turns off the AVX-512 forms ([`avx512`]):
-//! the gather's pairs of uniform rows, and its rows of Phong lobes compiled for AVX-512 by
-//! [`with_avx512_if`] (their f64 cosines and powers 8 lanes per instruction, not 4); both are
-//! bitwise the same as the AVX2 rows.
+//! the gather's pairs of uniform rows, its rows of Phong lobes compiled for AVX-512 by
+//! [`with_avx512_if`] (their f64 cosines and powers 8 lanes per instruction, not 4), and the
+//! path tracer's wavefront compiled for AVX-512 the same way (its diffuse lanes 16 per
+//! instruction, its bounce blocks' seeds by 64-bit multiplies); all bitwise the same as the AVX2
+//! forms.
 //!
 //! This module holds one of the crate's `unsafe` blocks outside [`crate::embree`]: the call into
 //! the trampoline, whose precondition (the CPU has the features) is checked right before it. The
 //! others are [`crate::geometry::offset_ray_origin`]'s SSE2 lanes (baseline x86-64), the Sobol'
 //! stream's prefetch of its table lines (SSE, baseline x86-64; a hint that reads nothing), the AVX2
 //! form of a bounce block's Sobol' values (`sampling::sobol::avx2`, entered through
-//! [`crate::sampling::SampleStream::block8`] after the same check), and the gather's row and
+//! [`crate::sampling::SampleStream::block8`] after the same check, and its AVX-512 seeds through
+//! `SampleStream::block8_wide` after [`avx512`]), and the gather's row and
 //! culling loops in AVX2 (`integrator::gather::avx2`, entered from `gather::uniform_row` and
 //! `ContributionTable::cull` after the same check), its pairs of rows in AVX-512
 //! (`integrator::gather::avx512`, entered from `gather::uniform_row_pairs` after [`avx512`]), and

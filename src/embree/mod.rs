@@ -19,7 +19,8 @@
 //!
 //! # Decisions
 //! - **No copies at the boundary.** The shim's ray and hit structs are Embree's own layouts
-//!   (`RTCRay`, `RTCRayHit`, `RTCRay8`, `RTCRayHit8`, every offset checked by `_Static_assert`),
+//!   (`RTCRay`, `RTCRayHit`, `RTCRay8`, `RTCRayHit8`, `RTCRay16`, `RTCRayHit16`, every offset
+//!   checked by `_Static_assert`),
 //!   so a [`Ray`] is converted once, here, straight into what Embree reads, and the shim passes
 //!   the pointer through. Copying through version-neutral structs in C cost about 10 % on single
 //!   Cornell rays.
@@ -40,6 +41,8 @@
 //! - **Batches** ([`Accel::intersect_batch`], [`Accel::occluded_batch`]) are traced as packets of
 //!   8 (`rtcIntersect8`/`rtcOccluded8`, native on AVX2 and present in Embree 3 and 4; streams
 //!   exist only in Embree 3). Packets win most on coherent rays (VPL gather, camera rays).
+//!   [`Packet16`] is one 16-wide packet filled lane by lane (`rtcIntersect16`/`rtcOccluded16`):
+//!   the path tracer's wavefront, whose 16 lanes are 16 independent paths.
 //! - **Build options.** See [`BuildOptions::default`] for the measured cost of robust mode.
 //! - Left out deliberately: instancing, motion blur, filter functions, user geometry, quads and
 //!   curves; the renderer needs triangles only.
@@ -751,10 +754,28 @@ impl Packet16 {
         }
     }
 
-    /// Lane `lane` (< 16) carries `ray`, with no hit yet; an untraceable ray leaves it inactive
-    /// (tested for all lanes at once before the query, `deactivate_untraceable`).
+    /// Lanes `0 .. rays.len()` (at most 16) carry `rays`, the others are inactive, none has a
+    /// hit yet; an untraceable ray leaves its lane inactive (tested for all lanes at once
+    /// before the query, `deactivate_untraceable`), asserted in debug builds as for single rays.
     #[inline(always)]
-    pub fn set(&mut self, lane: usize, ray: &Ray) {
+    pub fn load(&mut self, rays: &[Ray]) {
+        for lane in 0..16 {
+            match rays.get(lane) {
+                Some(ray) => {
+                    debug_assert!(
+                        is_traceable(ray),
+                        "untraceable ray handed to Embree: {ray:?}"
+                    );
+                    self.set(lane, ray);
+                }
+                None => self.set(lane, &INACTIVE_LANE),
+            }
+        }
+    }
+
+    /// Lane `lane` (< 16) carries `ray`, with no hit yet.
+    #[inline(always)]
+    fn set(&mut self, lane: usize, ray: &Ray) {
         let r = ray;
         let p = &mut self.raw;
         p.ray.org_x[lane] = r.origin.x;
@@ -767,12 +788,6 @@ impl Packet16 {
         p.ray.tfar[lane] = r.t_max;
         p.hit.geom_id[lane] = sys::RD_INVALID_ID;
         p.hit.inst_id[lane] = sys::RD_INVALID_ID;
-    }
-
-    /// Lane `lane` inactive.
-    #[inline(always)]
-    pub fn clear(&mut self, lane: usize) {
-        self.set(lane, &INACTIVE_LANE);
     }
 
     /// Every lane that [`is_traceable`] refuses made inactive (`tnear > tfar`), in one loop

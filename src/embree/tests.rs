@@ -244,28 +244,26 @@ fn batches_equal_single_rays() {
     assert!(n_hits > 100 && n_hits < rays.len());
 }
 
-/// The 16-wide packets ([`Packet16`]) answer as single rays, untraceable and cleared lanes as
+/// The 16-wide packets ([`Packet16`]) answer as single rays, untraceable and unused lanes as
 /// misses that are not occluded; a packet reused for the next rays keeps nothing of the last.
+/// Hits must be the same triangles at t within 1e-5; how many are bitwise the single-ray
+/// kernel's is printed (the path tracer's wavefront test relies on all of them being so).
 #[test]
 fn packets_of_16_equal_single_rays() {
     let accel = small_mesh();
     let mut rays = random_rays(16 * 150, 13);
-    // Untraceable rays at a few lanes.
-    for i in (5..rays.len()).step_by(37) {
-        rays[i].dir = Vec3::ZERO;
+    // Untraceable rays at a few lanes (release builds: debug builds assert against them).
+    if cfg!(not(debug_assertions)) {
+        for i in (5..rays.len()).step_by(37) {
+            rays[i].dir = Vec3::ZERO;
+        }
     }
     let mut packet = Packet16::new();
     let (mut n_hits, mut bitwise) = (0, 0);
     for (c, chunk) in rays.chunks(16).enumerate() {
         // The last lanes of every third packet left inactive.
         let used = if c % 3 == 2 { 11 } else { 16 };
-        for lane in 0..16 {
-            if lane < used {
-                packet.set(lane, &chunk[lane]);
-            } else {
-                packet.clear(lane);
-            }
-        }
+        packet.load(&chunk[..used]);
         accel.intersect16(&mut packet);
         for (lane, r) in chunk.iter().enumerate() {
             let single = if lane < used {
@@ -284,11 +282,7 @@ fn packets_of_16_equal_single_rays() {
                 (a, b) => panic!("packet {c} lane {lane}: single {a:?} packet {b:?}"),
             }
         }
-        for lane in 0..16 {
-            if lane < used {
-                packet.set(lane, &chunk[lane]);
-            }
-        }
+        packet.load(&chunk[..used]);
         accel.occluded16(&mut packet);
         for (lane, r) in chunk.iter().enumerate() {
             let single = lane < used && accel.occluded(r);

@@ -96,9 +96,9 @@ impl PathTracer {
     /// Radiance arriving along `ray` at the camera.
     ///
     /// Compiled twice, for baseline x86-64 and for AVX2 + FMA, and chosen at run time
-    /// ([`crate::simd`]); both give bitwise the same value. Inlined into the render loop, itself
-    /// AVX2 code, so no baseline layer sits between the two; the path's own trampoline stays one
-    /// call per camera sample (the compiler keeps it out of line).
+    /// ([`crate::simd`]); both give bitwise the same value. The render loop traces whole rows
+    /// with [`PathTracer::radiance_wavefront`] instead; this is the path alone, the definition
+    /// the wavefront is tested against.
     #[inline(always)]
     pub fn radiance(
         &self,
@@ -113,11 +113,18 @@ impl PathTracer {
         )
     }
 
-    /// Radiance along every ray of `rays` (`out[i]` for `rays[i]`, sampled by `streams[i]`),
-    /// each bitwise what [`PathTracer::radiance`] gives it alone: the paths advance as a
-    /// wavefront of 16 lanes (`WAVEFRONT`), a finished path's lane taking the next ray at
-    /// once, so that each vertex's closest hits and shadow segments go to Embree as full
-    /// packets. Only as many paths as the shortest of the three slices holds are traced.
+    /// Radiance along every ray of `rays` (`out[i]` for `rays[i]`, sampled by `streams[i]`): the
+    /// paths advance as a wavefront of 16 lanes (`WAVEFRONT`), a finished path's lane taking the
+    /// next ray at once, and each step's closest hits and shadow segments go to Embree as one
+    /// 16-wide packet each (full until the rays run out; the shadow packet holds the vertices
+    /// that sampled a light). Every path's estimator is [`PathTracer::radiance`]'s, operation
+    /// for operation; its values are bitwise the same where Embree's 16-wide kernel gives its
+    /// single-ray kernel's hits, as Debian 12's Embree 3.13.5 does on the tested scenes (test
+    /// below). Packets run with FTZ/DAZ and single rays without, and exact ties between
+    /// overlapping triangles may be broken differently, so another library or scene need not
+    /// give the same bits; a pixel's value still depends only on the pass, the row and the
+    /// scene, not on the thread count. Only as many paths as the shortest of the three slices
+    /// holds are traced.
     #[inline(always)]
     pub fn radiance_wavefront(
         &self,
@@ -154,7 +161,7 @@ impl PathTracer {
         let limit = self.depth_limit();
         let n = rays.len().min(streams.len()).min(out.len());
         if limit == 0 {
-            out.fill(Vec3::ZERO);
+            out[..n].fill(Vec3::ZERO);
             return;
         }
         let mut next = 0;
@@ -233,20 +240,16 @@ impl PathTracer {
                     }
                     if done.continues[i] {
                         path.beta = done.beta.get(i);
-                        path.previous_specular = false;
-                        path.previous_pdf = done.pdf[i];
-                        path.previous_p = diffuse.p.get(i);
-                        if path.depth + 1 == limit && self.max_depth.is_none() {
-                            counts.capped_paths += 1;
-                        }
-                        path.ray = Ray::new(done.origin.get(i), done.dir.get(i));
-                        path.depth += 1;
+                        let next = Ray::new(done.origin.get(i), done.dir.get(i));
+                        self.advance(path, counts, diffuse.p.get(i), (false, done.pdf[i]), next);
                     }
                     ends[j] = !done.continues[i] || path.depth >= limit;
                 }
             }
             let mut occluded = [false; WAVEFRONT];
-            scene.occluded16(&mut packet, &segments[..k], &mut occluded[..k]);
+            if k > 0 {
+                scene.occluded16(&mut packet, &segments[..k], &mut occluded[..k]);
+            }
             for i in 0..k {
                 if !occluded[i] {
                     paths[segment_lane[i]].radiance += through[i];
@@ -385,9 +388,6 @@ impl PathTracer {
         if !(path.beta.max_element() > 0.0) || !path.beta.is_finite() {
             return step;
         }
-        path.previous_specular = bs.delta;
-        path.previous_pdf = bs.pdf;
-        path.previous_p = hit.p;
 
         // ---- Russian roulette -----------------------------------------------------------------
         if depth >= ROULETTE_START {
@@ -397,13 +397,33 @@ impl PathTracer {
             }
             path.beta /= q;
         }
-        if depth + 1 == self.depth_limit() && self.max_depth.is_none() {
-            counts.capped_paths += 1;
-        }
-        path.ray = Ray::spawn(hit.p, hit.ng, wi_world);
-        path.depth += 1;
+        let next = Ray::spawn(hit.p, hit.ng, wi_world);
+        self.advance(path, counts, hit.p, (bs.delta, bs.pdf), next);
         step.continues = true;
         step
+    }
+
+    /// `path` goes on from its vertex at `p` along `ray`, sampled there with density `pdf` (a
+    /// delta lobe's if `specular`), its throughput already updated: the vertex's state for the
+    /// MIS weight of an emitter hit next, and the count of paths the safety cap cuts. The one
+    /// continuation of the scalar vertex and the lanes.
+    #[inline(always)]
+    fn advance(
+        &self,
+        path: &mut CameraPath,
+        counts: &mut RayCounts,
+        p: Vec3,
+        (specular, pdf): (bool, f32),
+        ray: Ray,
+    ) {
+        path.previous_specular = specular;
+        path.previous_pdf = pdf;
+        path.previous_p = p;
+        if path.depth + 1 == self.depth_limit() && self.max_depth.is_none() {
+            counts.capped_paths += 1;
+        }
+        path.ray = ray;
+        path.depth += 1;
     }
 }
 
@@ -625,7 +645,8 @@ mod tests {
     /// arithmetic is the scalar vertex's by construction; the hits are bitwise the same only
     /// because Embree's 16-wide kernel gives its single-ray kernel's hits, as Debian 12's
     /// Embree 3.13.5 does (`embree::tests::packets_of_16_equal_single_rays` prints how many of
-    /// its hits agree bitwise): a library whose kernels round differently fails here first.
+    /// its hits agree bitwise, and asserts only the same triangles and t to 1e-5): a library
+    /// whose kernels round differently fails here.
     #[test]
     fn the_wavefront_is_each_path_alone() {
         let mut diffuse_scenes = 0;

@@ -327,12 +327,7 @@ impl Scene {
             }
             return;
         }
-        for lane in 0..16 {
-            match rays.get(lane) {
-                Some(ray) if lane < n => packet.set(lane, ray),
-                _ => packet.clear(lane),
-            }
-        }
+        packet.load(&rays[..n]);
         self.accel.intersect16(packet);
         for (lane, (h, ray)) in hits[..n].iter_mut().zip(rays).enumerate() {
             *h = packet
@@ -352,16 +347,11 @@ impl Scene {
         let n = segments.len().min(occluded.len()).min(16);
         if self.cutouts {
             for (o, ray) in occluded[..n].iter_mut().zip(segments) {
-                *o = self.intersect(ray).is_some();
+                *o = self.occluded(ray);
             }
             return;
         }
-        for lane in 0..16 {
-            match segments.get(lane) {
-                Some(ray) if lane < n => packet.set(lane, ray),
-                _ => packet.clear(lane),
-            }
-        }
+        packet.load(&segments[..n]);
         self.accel.occluded16(packet);
         for (lane, o) in occluded[..n].iter_mut().enumerate() {
             *o = packet.occluded(lane);
