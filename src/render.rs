@@ -576,16 +576,21 @@ fn camera_octet(
     index: u32,
 ) -> ([SampleStream; LANES], [Ray; LANES]) {
     let (first_stream, first_ray) = camera_lane(sampler, camera, x0, y, index);
+    first_stream.prefetch_first_bounce();
     let mut streams = [first_stream; LANES];
     let mut rays = [first_ray; LANES];
     for i in 1..lanes.min(LANES) {
         (streams[i], rays[i]) = camera_lane(sampler, camera, x0 + i as u32, y, index);
+        streams[i].prefetch_first_bounce();
     }
     (streams, rays)
 }
 
 /// The sample stream and camera ray of camera sample `index` of pixel (x, y), the stream left
-/// after its film dimensions. A function, not a closure: it must inline at every call (an
+/// after its film dimensions. The octets prefetch the first bounce block's table rows (read
+/// right after their camera packet); the path tracer's row wavefronts do not, since a row's
+/// streams are made long before most of them are read (a prefetch when a lane takes its ray
+/// showed no gain, docs/performance.md, "Twentieth round"). A function, not a closure: it must inline at every call (an
 /// out-of-line closure is compiled for baseline x86-64), and closures in `let` cannot carry
 /// `#[inline(always)]`.
 #[inline(always)]
@@ -597,7 +602,6 @@ fn camera_lane(
     index: u32,
 ) -> (SampleStream, Ray) {
     let mut stream = sampler.pixel_sample(x, y, index);
-    stream.prefetch_first_bounce();
     stream.seek(dim::FILM);
     let film_point = Vec2::new(x as f32, y as f32) + stream.next_2d();
     (stream, camera.generate_ray(film_point))

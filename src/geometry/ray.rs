@@ -195,7 +195,7 @@ fn offset_axis(p: f32, n: f32) -> f32 {
     // The clamped offset's integer part, what `as i32` gives, from the bits of t + 1.5·2²³
     // (t = the truncated offset, |t| ≤ 256 < 2²², so the sum is exact and its low mantissa
     // bits count t from 2²²): in a loop over lanes this vectorises, where the saturating
-    // conversion of `as` was done lane by lane (3.1 % of the path tracer's wavefront in perf).
+    // conversion of `as` was done lane by lane (3.1 % of the path tracer's time in perf).
     const MAGIC: f32 = 12_582_912.0;
     let clamped = (INT_SCALE * n).max(-INT_SCALE).min(INT_SCALE);
     let of = ((clamped.trunc() + MAGIC).to_bits() as i32).wrapping_sub(MAGIC.to_bits() as i32);

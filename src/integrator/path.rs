@@ -616,16 +616,18 @@ mod tests {
     /// light's), the same lit also by a point and a spot light (their choices leave the lanes),
     /// and the mirror-and-glass, Phong and textured boxes (mixed lanes and scalar vertices).
     fn wavefront_scenes() -> Vec<Scene> {
+        // Inside the box (about 550 units wide), each about as powerful as its area light, so
+        // that light choices often fall on them.
         let mut lit = crate::scene::load::load_embedded("cornell-box").unwrap();
         lit.point_lights.push(PointLightDesc {
-            position: Vec3::new(0.3, 1.2, 0.2),
-            intensity: Vec3::splat(2.0),
+            position: Vec3::new(278.0, 500.0, 279.5),
+            intensity: Vec3::new(40_000.0, 30_000.0, 15_000.0),
         });
         lit.spot_lights.push(SpotLightDesc {
-            position: Vec3::new(-0.5, 1.5, 0.5),
-            target: Vec3::new(0.0, 0.0, 0.0),
-            intensity: Vec3::splat(3.0),
-            cone_angle_degrees: 40.0,
+            position: Vec3::new(100.0, 540.0, 400.0),
+            target: Vec3::new(200.0, 0.0, 250.0),
+            intensity: Vec3::new(90_000.0, 70_000.0, 40_000.0),
+            cone_angle_degrees: 50.0,
             falloff_start_degrees: 30.0,
         });
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
@@ -649,7 +651,7 @@ mod tests {
     /// whose kernels round differently fails here.
     #[test]
     fn the_wavefront_is_each_path_alone() {
-        let mut diffuse_scenes = 0;
+        let mut lit_runs = 0;
         for scene in wavefront_scenes() {
             let (w, h) = (24u32, 20u32);
             let camera = Camera::new(scene.camera(), w, h).unwrap();
@@ -691,13 +693,13 @@ mod tests {
                     }
                     assert_eq!(together, alone, "{}", scene.name());
                     if expected.iter().any(|v| v.max_element() > 0.0) && n > 1 {
-                        diffuse_scenes += 1;
+                        lit_runs += 1;
                     }
                 }
             }
         }
         // Not all black: the comparison compared light.
-        assert!(diffuse_scenes >= 30, "{diffuse_scenes}");
+        assert!(lit_runs >= 30, "{lit_runs}");
     }
 
     #[test]
