@@ -40,7 +40,7 @@ use glam::{Vec2, Vec3};
 use radiant::camera::{Camera, CameraDesc};
 use radiant::embree::baseline::{RawQuery, RawRays};
 use radiant::embree::{
-    Accel, BuildOptions, BuildQuality, Device, Hit, SceneBuilder, SegmentPackets,
+    Accel, BuildOptions, BuildQuality, Coherence, Device, Hit, SceneBuilder, SegmentPackets,
 };
 use radiant::geometry::{Frame, Ray};
 use radiant::sampling::warp::{square_to_cosine_hemisphere, square_to_uniform_triangle};
@@ -373,7 +373,7 @@ fn trace(pool: &rayon::ThreadPool, accel: &Accel, rays: &RaySet, q: Query, mode:
                     }
                     (Query::Intersect, Mode::Batch) => {
                         let hits = &mut hits[..chunk.len()];
-                        accel.intersect_batch(chunk, hits);
+                        accel.intersect_batch(chunk, hits, Coherence::Incoherent);
                         hits.iter().filter(|h| h.is_some()).count()
                     }
                     // `ir`'s gather: segments pushed straight into packets, one call.

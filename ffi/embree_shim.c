@@ -358,7 +358,7 @@ static inline void rd_valid16(int valid[16], const rd_ray16 *p) {
     for (int i = 0; i < 16; i++) valid[i] = p->tnear[i] <= p->tfar[i] ? -1 : 0;
 }
 
-void rd_intersect16(rd_scene *scene, rd_rayhit16 *packet) {
+void rd_intersect16(rd_scene *scene, rd_rayhit16 *packet, bool coherent) {
     RTCScene s = (RTCScene)scene;
     _Alignas(64) int valid[16];
     rd_valid16(valid, &packet->ray);
@@ -366,13 +366,13 @@ void rd_intersect16(rd_scene *scene, rd_rayhit16 *packet) {
 #if RTC_VERSION_MAJOR >= 4
     struct RTCIntersectArguments args;
     rtcInitIntersectArguments(&args);
-    args.flags = RD_QUERY_FLAGS(false);
+    args.flags = RD_QUERY_FLAGS(coherent);
     RD_FLOAT_ENV_ENTER;
     rtcIntersect16(valid, s, rh, &args);
 #else
     struct RTCIntersectContext context;
     rtcInitIntersectContext(&context);
-    context.flags = RD_QUERY_FLAGS(false);
+    context.flags = RD_QUERY_FLAGS(coherent);
     RD_FLOAT_ENV_ENTER;
     rtcIntersect16(valid, s, &context, rh);
 #endif

@@ -162,9 +162,9 @@ void rd_intersect8(rd_scene *scene, rd_rayhit8 *packets, size_t count, bool cohe
  * tfar is -inf afterwards; inactive lanes are untouched. */
 void rd_occluded8(rd_scene *scene, rd_ray8 *packets, size_t count, bool coherent);
 
-/* One 16-wide packet's closest hits / occlusion, as rd_intersect8 / rd_occluded8 (incoherent
- * rays: a path tracer's wavefront). */
-void rd_intersect16(rd_scene *scene, rd_rayhit16 *packet);
+/* One 16-wide packet's closest hits / occlusion, as rd_intersect8 / rd_occluded8 (the
+ * occlusion query incoherent: a path tracer's shadow segments). */
+void rd_intersect16(rd_scene *scene, rd_rayhit16 *packet, bool coherent);
 void rd_occluded16(rd_scene *scene, rd_ray16 *packet);
 
 #ifdef __cplusplus

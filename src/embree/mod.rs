@@ -40,7 +40,8 @@
 //!   transposition into packets and the `Option<Hit>` per ray: together 1–3 ns per ray.
 //! - **Batches** ([`Accel::intersect_batch`], [`Accel::occluded_batch`]) are traced as packets of
 //!   8 (`rtcIntersect8`/`rtcOccluded8`, native on AVX2 and present in Embree 3 and 4; streams
-//!   exist only in Embree 3). Packets win most on coherent rays (VPL gather, camera rays).
+//!   exist only in Embree 3). Packets win most on coherent rays (VPL gather, camera rays); the
+//!   camera rays also carry Embree's coherence hint ([`Coherence`]).
 //!   [`Packet16`] is one 16-wide packet filled lane by lane (`rtcIntersect16`/`rtcOccluded16`):
 //!   the path tracer's wavefront, whose 16 lanes are 16 independent paths.
 //! - **Build options.** See [`BuildOptions::default`] for the measured cost of robust mode.
@@ -260,6 +261,29 @@ impl Drop for SceneHandle {
         // SAFETY: the pointer came from `rd_scene_new` and this handle is its only owner; `&mut
         // self` means no query is running on it.
         unsafe { sys::rd_scene_release(self.0.as_ptr()) }
+    }
+}
+
+/// Embree's hint on how a packet's rays relate (`RTC_INTERSECT_CONTEXT_FLAG_*` in Embree 3,
+/// `RTC_RAY_QUERY_FLAG_*` in Embree 4); a hint only: the hits are the same either way.
+///
+/// Coherent for rays from one eye through neighbouring pixels, which Embree then traverses as a
+/// packet to the leaves; incoherent for everything else. Measured on the Cornell box
+/// (`cargo bench --bench rays -- width` with the hint set for every query; docs/performance.md,
+/// "Twenty-first round"): camera rays 16 wide 51.6–63.2 Mrays per CPU-second coherent against
+/// 19.2–19.7 incoherent, but random shadow pairs 5.3–5.8 against 11.3–13.4, and the gather's
+/// real shadow packets made `ir` slower, so only camera rays take it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Coherence {
+    /// Rays from one point through neighbouring directions (a row of pixels).
+    Coherent,
+    /// Anything else: bounces, shadow segments.
+    Incoherent,
+}
+
+impl Coherence {
+    fn coherent(self) -> bool {
+        self == Coherence::Coherent
     }
 }
 
@@ -609,12 +633,13 @@ impl Accel {
         unsafe { sys::rd_occluded1(self.scene.0.as_ptr(), &mut r) }
     }
 
-    /// `hits[i] = self.intersect(&rays[i])` for all i, traced as packets of 8.
+    /// `hits[i] = self.intersect(&rays[i])` for all i, traced as packets of 8 with Embree's
+    /// `coherence` hint.
     ///
     /// # Panics
     /// If the slices differ in length (a caller bug, like `copy_from_slice`).
     #[inline]
-    pub fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+    pub fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<Hit>], coherence: Coherence) {
         assert_eq!(
             rays.len(),
             hits.len(),
@@ -641,7 +666,7 @@ impl Accel {
                     self.scene.0.as_ptr(),
                     packets.as_mut_ptr().cast::<sys::rd_rayhit8>(),
                     count,
-                    false,
+                    coherence.coherent(),
                 )
             };
             for (hits, p) in hits.chunks_mut(8).zip(&packets[..count]) {
@@ -832,14 +857,15 @@ impl Packet16 {
 }
 
 impl Accel {
-    /// The closest hits of `packet`'s active lanes (`rtcIntersect16`, incoherent).
+    /// The closest hits of `packet`'s active lanes (`rtcIntersect16` with Embree's `coherence`
+    /// hint).
     #[inline(always)]
-    pub fn intersect16(&self, packet: &mut Packet16) {
+    pub fn intersect16(&self, packet: &mut Packet16, coherence: Coherence) {
         packet.deactivate_untraceable();
         // SAFETY: the scene is committed and live for `&self`; `packet.raw` is a 64-byte-aligned
         // `RTCRayHit16` (layout checked by the shim's _Static_asserts) whose every input field
         // is set (`Packet16::new` and `set`); Embree writes only inside it.
-        unsafe { sys::rd_intersect16(self.scene.0.as_ptr(), &mut packet.raw) }
+        unsafe { sys::rd_intersect16(self.scene.0.as_ptr(), &mut packet.raw, coherence.coherent()) }
     }
 
     /// Occlusion of `packet`'s active lanes (`rtcOccluded16`, incoherent); the hit fields are

@@ -209,7 +209,7 @@ fn untraceable_rays_miss_in_every_query() {
     }
     let mut hits = [None; 2];
     let mut occ = [true; 2];
-    accel.intersect_batch(&bad, &mut hits);
+    accel.intersect_batch(&bad, &mut hits, Coherence::Incoherent);
     accel.occluded_batch(&bad, &mut occ);
     assert_eq!(hits, [None, None]);
     assert_eq!(occ, [false, false]);
@@ -222,7 +222,7 @@ fn batches_equal_single_rays() {
     let rays = random_rays(3001, 7);
     let mut hits = vec![None; rays.len()];
     let mut occ = vec![false; rays.len()];
-    accel.intersect_batch(&rays, &mut hits);
+    accel.intersect_batch(&rays, &mut hits, Coherence::Incoherent);
     accel.occluded_batch(&rays, &mut occ);
     let mut n_hits = 0;
     for (i, r) in rays.iter().enumerate() {
@@ -244,12 +244,19 @@ fn batches_equal_single_rays() {
     assert!(n_hits > 100 && n_hits < rays.len());
 }
 
-/// The 16-wide packets ([`Packet16`]) answer as single rays, untraceable and unused lanes as
-/// misses that are not occluded; a packet reused for the next rays keeps nothing of the last.
-/// Hits must be the same triangles at t within 1e-5; how many are bitwise the single-ray
-/// kernel's is printed (the path tracer's wavefront test relies on all of them being so).
+/// The 16-wide packets ([`Packet16`]) answer as single rays, with either coherence hint,
+/// untraceable and unused lanes as misses that are not occluded; a packet reused for the next
+/// rays keeps nothing of the last. Hits must be the same triangles at t within 1e-5; how many
+/// are bitwise the single-ray kernel's is printed (the path tracer's wavefront test relies on
+/// all of them being so).
 #[test]
 fn packets_of_16_equal_single_rays() {
+    for coherence in [Coherence::Incoherent, Coherence::Coherent] {
+        packets_of_16_answer_as_single_rays(coherence);
+    }
+}
+
+fn packets_of_16_answer_as_single_rays(coherence: Coherence) {
     let accel = small_mesh();
     let mut rays = random_rays(16 * 150, 13);
     // Untraceable rays at a few lanes (release builds: debug builds assert against them).
@@ -264,7 +271,7 @@ fn packets_of_16_equal_single_rays() {
         // The last lanes of every third packet left inactive.
         let used = if c % 3 == 2 { 11 } else { 16 };
         packet.load(&chunk[..used]);
-        accel.intersect16(&mut packet);
+        accel.intersect16(&mut packet, coherence);
         for (lane, r) in chunk.iter().enumerate() {
             let single = if lane < used {
                 accel.intersect(r)
@@ -290,7 +297,7 @@ fn packets_of_16_equal_single_rays() {
         }
     }
     assert!(n_hits > 300 && n_hits < rays.len(), "{n_hits}");
-    eprintln!("{bitwise} of {n_hits} hits bitwise the single-ray kernel's");
+    eprintln!("{coherence:?}: {bitwise} of {n_hits} hits bitwise the single-ray kernel's");
 }
 
 #[test]
@@ -451,7 +458,7 @@ fn untraceable_lanes_do_not_disturb_their_packet() {
         .collect();
     let mut hits = vec![None; rays.len()];
     let mut occ = vec![false; rays.len()];
-    accel.intersect_batch(&rays, &mut hits);
+    accel.intersect_batch(&rays, &mut hits, Coherence::Incoherent);
     accel.occluded_batch(&rays, &mut occ);
     for (i, (h, o)) in hits.iter().zip(&occ).enumerate() {
         let traceable = i % 3 != 1;

@@ -103,7 +103,7 @@ use super::gather::{
 use super::residual_reach::ResidualReach;
 use super::{contributes, IrSettings, RayCounts};
 use crate::camera::Camera;
-use crate::embree::SegmentPackets;
+use crate::embree::{Coherence, SegmentPackets};
 use crate::error::{Error, Result};
 use crate::geometry::{offset_ray_origin, Frame, Ray};
 use crate::material::lobes::DEFAULT_NEAR_SPECULAR_EXPONENT;
@@ -705,7 +705,7 @@ impl InstantRadiosity {
                         let mut hits = [None; LANES];
                         if depth == 0 {
                             let rays: [Ray; LANES] = std::array::from_fn(|i| paths[i].ray);
-                            scene.intersect_batch(&rays[..n], &mut hits[..n]);
+                            scene.intersect_batch(&rays[..n], &mut hits[..n], Coherence::Coherent);
                         }
                         for (((path, vertex), hit), stream) in paths[..n]
                             .iter_mut()

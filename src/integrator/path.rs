@@ -26,6 +26,7 @@
 mod lanes;
 
 use super::RayCounts;
+use crate::embree::Coherence;
 use crate::geometry::{Frame, Ray};
 use crate::light::{AreaLight, Light};
 use crate::material::{Bsdf, TransportMode};
@@ -115,13 +116,15 @@ impl PathTracer {
 
     /// Radiance along every ray of `rays` (`out[i]` for `rays[i]`, sampled by `streams[i]`): the
     /// paths advance as a wavefront of 16 lanes (`WAVEFRONT`), a finished path's lane taking the
-    /// next ray at once, and each step's closest hits and shadow segments go to Embree as one
-    /// 16-wide packet each (full until the rays run out; the shadow packet holds the vertices
-    /// that sampled a light). Every path's estimator is [`PathTracer::radiance`]'s, operation
-    /// for operation; its values are bitwise the same where Embree's 16-wide kernel gives its
-    /// single-ray kernel's hits, as Debian 12's Embree 3.13.5 does on the tested scenes (test
-    /// below). Packets run with FTZ/DAZ and single rays without, and exact ties between
-    /// overlapping triangles may be broken differently, so another library or scene need not
+    /// next ray at once, and each step's bounce rays and shadow segments go to Embree as one
+    /// incoherent 16-wide packet each (the shadow packet holds the vertices that sampled a
+    /// light); the camera rays, 16 consecutive ones at a time, as a coherent packet ahead of the
+    /// lanes. Every path's estimator is [`PathTracer::radiance`]'s, operation for operation;
+    /// its values are bitwise the same where Embree's 16-wide kernels give its single-ray
+    /// kernel's hits, as Debian 12's Embree 3.13.5 does on the tested scenes (test below).
+    /// Packets run with FTZ/DAZ and single rays without, and exact ties between overlapping
+    /// triangles may be broken differently (the coherent kernel does on the stiff suite's
+    /// coincident faces: `degenerate-triangles`), so another library or scene need not
     /// give the same bits; a pixel's value still depends only on the pass, the row and the
     /// scene, not on the thread count. Only as many paths as the shortest of the three slices
     /// holds are traced.
@@ -168,29 +171,62 @@ impl PathTracer {
         let mut slot = [FREE; WAVEFRONT];
         let mut paths = [CameraPath::new(Ray::new(Vec3::ZERO, Vec3::Z)); WAVEFRONT];
         let mut packet = crate::embree::Packet16::new();
+        // The camera rays' hits, 16 rays at a time ahead of the lanes that take them: rays of
+        // neighbouring pixels, traced with Embree's coherence hint, which more than doubles
+        // their rate (`Coherence`), while the lanes' bounces stay incoherent packets.
+        let mut camera_hits = [None; WAVEFRONT];
+        let mut camera_first = 0;
         loop {
-            // The lanes' rays, free lanes refilled first (in lane order: deterministic).
+            // The lanes' rays, free lanes refilled first (in lane order: deterministic); a
+            // refilled lane's hit is its camera ray's.
             let mut lane_of = [0usize; WAVEFRONT];
+            let mut hits = [None; WAVEFRONT];
             let mut wave = [Ray::new(Vec3::ZERO, Vec3::Z); WAVEFRONT];
-            let mut m = 0;
+            let mut wave_of = [0usize; WAVEFRONT];
+            let (mut m, mut w) = (0, 0);
             for l in 0..WAVEFRONT {
                 if slot[l] == FREE && next < n {
+                    if next == camera_first + WAVEFRONT || next == 0 {
+                        camera_first = next;
+                        let end = n.min(next + WAVEFRONT);
+                        counts.closest += (end - next) as u64;
+                        scene.intersect16(
+                            &mut packet,
+                            &rays[next..end],
+                            &mut camera_hits[..end - next],
+                            Coherence::Coherent,
+                        );
+                    }
                     slot[l] = next;
                     paths[l] = CameraPath::new(rays[next]);
+                    hits[m] = camera_hits[next - camera_first];
                     next += 1;
-                }
-                if slot[l] != FREE {
                     lane_of[m] = l;
-                    wave[m] = paths[l].ray;
+                    m += 1;
+                } else if slot[l] != FREE {
+                    lane_of[m] = l;
+                    wave[w] = paths[l].ray;
+                    wave_of[w] = m;
+                    w += 1;
                     m += 1;
                 }
             }
             if m == 0 {
                 break;
             }
-            counts.closest += m as u64;
-            let mut hits = [None; WAVEFRONT];
-            scene.intersect16(&mut packet, &wave[..m], &mut hits[..m]);
+            if w > 0 {
+                counts.closest += w as u64;
+                let mut traced = [None; WAVEFRONT];
+                scene.intersect16(
+                    &mut packet,
+                    &wave[..w],
+                    &mut traced[..w],
+                    Coherence::Incoherent,
+                );
+                for (t, hit) in traced[..w].iter().enumerate() {
+                    hits[wave_of[t]] = *hit;
+                }
+            }
             let mut segments = [Ray::new(Vec3::ZERO, Vec3::Z); WAVEFRONT];
             let mut through = [Vec3::ZERO; WAVEFRONT];
             let mut segment_lane = [0usize; WAVEFRONT];

@@ -19,7 +19,7 @@ pub use arrays::{MeshArrays, SceneArrays};
 pub use load::{LoadStats, LoadedScene as SceneDescription, RenderDefaults, TriangleMesh};
 
 use crate::camera::CameraDesc;
-use crate::embree::{Accel, BuildOptions, Device, SceneBuilder};
+use crate::embree::{Accel, BuildOptions, Coherence, Device, SceneBuilder};
 use crate::error::{Error, Result};
 use crate::geometry::Ray;
 use crate::light::LightSet;
@@ -295,15 +295,21 @@ impl Scene {
         self.resolve_cutouts(ray, &hit)
     }
 
-    /// Closest hits of many rays (batched through Embree where that is faster).
+    /// Closest hits of many rays (batched through Embree where that is faster, with its
+    /// `coherence` hint).
     #[inline]
-    pub fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<SurfaceHit>]) {
+    pub fn intersect_batch(
+        &self,
+        rays: &[Ray],
+        hits: &mut [Option<SurfaceHit>],
+        coherence: Coherence,
+    ) {
         // Embree's hits go through a stack buffer, a chunk at a time: no allocation per call.
         const CHUNK: usize = 64;
         let mut raw = [None; CHUNK];
         for (rays, hits) in rays.chunks(CHUNK).zip(hits.chunks_mut(CHUNK)) {
             let raw = &mut raw[..rays.len()];
-            self.accel.intersect_batch(rays, raw);
+            self.accel.intersect_batch(rays, raw, coherence);
             for ((out, h), ray) in hits.iter_mut().zip(raw.iter()).zip(rays) {
                 *out = h.and_then(|h| self.resolve_cutouts(ray, &h));
             }
@@ -311,14 +317,15 @@ impl Scene {
     }
 
     /// `hits[l] = self.intersect(&rays[l])` for up to 16 rays, traced as one 16-wide packet
-    /// (the path tracer's wavefront); through `packet`, the caller's, whose lanes past
-    /// `rays.len()` are made inactive.
+    /// with Embree's `coherence` hint (the path tracer's wavefront and its camera rays); through
+    /// `packet`, the caller's, whose lanes past `rays.len()` are made inactive.
     #[inline(always)]
     pub fn intersect16(
         &self,
         packet: &mut crate::embree::Packet16,
         rays: &[Ray],
         hits: &mut [Option<SurfaceHit>],
+        coherence: Coherence,
     ) {
         let n = rays.len().min(hits.len()).min(16);
         if self.cutouts {
@@ -328,7 +335,7 @@ impl Scene {
             return;
         }
         packet.load(&rays[..n]);
-        self.accel.intersect16(packet);
+        self.accel.intersect16(packet, coherence);
         for (lane, (h, ray)) in hits[..n].iter_mut().zip(rays).enumerate() {
             *h = packet
                 .hit(lane)
