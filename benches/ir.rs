@@ -7,7 +7,8 @@
 //! closest-hit rays) and shadow rays. The raw-C baseline ([`radiant::embree::baseline`]:
 //! `rtcIntersect8` / `rtcIntersect1` / `rtcOccluded8` called from C on the same BVH, FTZ/DAZ
 //! once per thread) traces each kind on rays built the way the renderer builds them:
-//! - camera: pixel centres in scanline order, as packets of 8 neighbours;
+//! - camera: pixel centres in scanline order, as packets of 8 neighbours with Embree's coherence
+//!   hint (as `radiance_octet` traces them);
 //! - residual: from each camera hit, a cosine-distributed direction bounded by the residual
 //!   range √(|cos θ| / b), single rays;
 //! - shadow: octets of 8 neighbouring camera hits (every 4th row) against the VPLs of pass 0's
@@ -25,7 +26,7 @@ mod common;
 use glam::{Vec2, Vec3};
 use radiant::camera::{Camera, CameraDesc};
 use radiant::embree::baseline::{RawQuery, RawRays};
-use radiant::embree::{Accel, BuildOptions, Device, SceneBuilder};
+use radiant::embree::{Accel, BuildOptions, Coherence, Device, SceneBuilder};
 use radiant::geometry::{offset_ray_origin, Frame, Ray};
 use radiant::integrator::instant_radiosity::{automatic_bound, residual_range};
 use radiant::integrator::{Integrator, IntegratorKind, PassData};
@@ -136,7 +137,7 @@ fn real_rays(scene: &Scene) -> radiant::Result<[Vec<Ray>; 3]> {
 
 /// Raw-C rays per second of one run of `rays` (repeated to about 2 M rays) under `query` on
 /// `threads`; `main` keeps the fastest of [`ROUNDS`] runs as the baseline's rate.
-fn raw_rate(accel: &Accel, rays: &[Ray], query: RawQuery, threads: usize) -> f64 {
+fn raw_rate(accel: &Accel, rays: &[Ray], query: (RawQuery, Coherence), threads: usize) -> f64 {
     let raw = RawRays::new(rays).expect("traceable rays");
     let repeat = (2_000_000 / rays.len()).max(1);
     let run = accel
@@ -189,9 +190,9 @@ fn main() -> radiant::Result<()> {
                 );
                 best = best.min(s.seconds);
                 for (rate, (rays, query)) in rates.iter_mut().zip([
-                    (&primary, RawQuery::Intersect8),
-                    (&residual, RawQuery::Intersect1),
-                    (&shadow, RawQuery::Occluded8),
+                    (&primary, (RawQuery::Intersect8, Coherence::Coherent)),
+                    (&residual, (RawQuery::Intersect1, Coherence::Incoherent)),
+                    (&shadow, (RawQuery::Occluded8, Coherence::Incoherent)),
                 ]) {
                     *rate = rate.max(raw_rate(&accel, rays, query, threads));
                 }

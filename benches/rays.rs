@@ -28,8 +28,8 @@
 //! inside C; both must count the same hits. Wrapper and C runs alternate (ABBA); the table shows
 //! medians and the median of the per-pair ratios, by wall time and by CPU time (the machine is
 //! shared: CPU time counts only the time our threads ran). Then robust mode and build quality
-//! are compared, and Embree's packet widths in raw C (1, 8 and 16 rays; the renderer traces 1 and
-//! 8).
+//! are compared, and Embree's packet widths in raw C (1, 8 and 16 rays, without and with the
+//! coherence hint; the renderer traces all three widths).
 //! Arguments (after `--`) pick sections: `cornell`, `big`, `robust`, `width`, `build` (default:
 //! all).
 
@@ -509,7 +509,7 @@ fn raw_run(accel: &Accel, s: &Scenario, mode: Mode, threads: usize) -> Run {
             &s.raw,
             s.rays.repeat,
             TASK_RAYS,
-            raw_query(s.query, mode),
+            (raw_query(s.query, mode), Coherence::Incoherent),
             threads,
         )
         .expect("raw-C baseline");
@@ -653,13 +653,21 @@ fn robust_cost(scene: &str, device: &Device, mesh: &Mesh, sets: &RaySets, runs: 
 
 /// Embree's packet widths against each other in raw C, robust build (the renderer's), 1 thread:
 /// Mrays per CPU-second, fastest of `runs`, for single rays and packets of 8 and 16 consecutive
-/// rays of each set. radiant has no 16-wide query; this is what Embree's widest packets give a
-/// 16-lane wavefront on an AVX-512 CPU, as Mitsuba's kernels trace there (docs/performance.md,
-/// "Sixteenth round"). Consecutive rays of the camera and diffuse sets are neighbouring pixels
-/// of a row, of the gather set neighbouring receivers to one VPL; random pairs are incoherent.
-fn packet_widths(scene: &str, device: &Device, mesh: &Mesh, sets: &RaySets, runs: usize) {
+/// rays of each set, every query with Embree's `coherence` hint. This is what Embree's widest
+/// packets give a 16-lane wavefront on an AVX-512 CPU, as Mitsuba's kernels trace there
+/// (docs/performance.md, "Sixteenth round"), and what the hint gives each pattern ("Twenty-first
+/// round"). Consecutive rays of the camera and diffuse sets are neighbouring pixels of a row, of
+/// the gather set neighbouring receivers to one VPL; random pairs are incoherent.
+fn packet_widths(
+    scene: &str,
+    device: &Device,
+    mesh: &Mesh,
+    sets: &RaySets,
+    runs: usize,
+    coherence: Coherence,
+) {
     println!(
-        "\n{scene}: packet width in raw C, robust build, 1 thread, \
+        "\n{scene}: packet width in raw C, robust build, {coherence:?} hint, 1 thread, \
          Mrays per CPU-second (fastest of {runs})"
     );
     println!(
@@ -711,7 +719,7 @@ fn packet_widths(scene: &str, device: &Device, mesh: &Mesh, sets: &RaySets, runs
             let best = (0..runs)
                 .map(|_| {
                     let run = robust
-                        .trace_raw_c(&raw, rays.repeat, TASK_RAYS, q, 1)
+                        .trace_raw_c(&raw, rays.repeat, TASK_RAYS, (q, coherence), 1)
                         .expect("raw-C baseline");
                     // Every width traces the same rays: the same hits.
                     assert!(hits.is_none_or(|h| h == run.hits), "{name}: hits differ");
@@ -859,8 +867,17 @@ fn main() {
         robust_cost("Spheres in a box", &device, &big, &big_sets, 3);
     }
     if wants("width") {
-        packet_widths("Cornell box", &device, &cornell, &cornell_sets, 5);
-        packet_widths("Spheres in a box", &device, &big, &big_sets, 3);
+        for coherence in [Coherence::Incoherent, Coherence::Coherent] {
+            packet_widths(
+                "Cornell box",
+                &device,
+                &cornell,
+                &cornell_sets,
+                5,
+                coherence,
+            );
+            packet_widths("Spheres in a box", &device, &big, &big_sets, 3, coherence);
+        }
     }
     if wants("build") {
         build_times("Spheres in a box", &device, &big);

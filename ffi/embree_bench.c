@@ -122,11 +122,15 @@ static inline void rd_bench_ray(struct RTCRay *r, const float *f) {
 /* Traces rays [0, n) of `f` with the job's query; returns hits / occluded rays. */
 static uint64_t rd_bench_task(RTCScene scene, int query, const float *f, size_t n) {
     uint64_t hits = 0;
+    const bool coherent = (query & RD_BENCH_COHERENT) != 0;
+    query &= ~RD_BENCH_COHERENT;
 #if RTC_VERSION_MAJOR >= 4
     struct RTCIntersectArguments iargs;
     rtcInitIntersectArguments(&iargs);
+    iargs.flags = coherent ? RTC_RAY_QUERY_FLAG_COHERENT : RTC_RAY_QUERY_FLAG_INCOHERENT;
     struct RTCOccludedArguments oargs;
     rtcInitOccludedArguments(&oargs);
+    oargs.flags = iargs.flags;
 #define RD_I1(rh) rtcIntersect1(scene, (rh), &iargs)
 #define RD_O1(r) rtcOccluded1(scene, (r), &oargs)
 #define RD_I8(v, rh) rtcIntersect8((v), scene, (rh), &iargs)
@@ -136,6 +140,7 @@ static uint64_t rd_bench_task(RTCScene scene, int query, const float *f, size_t 
 #else
     struct RTCIntersectContext context;
     rtcInitIntersectContext(&context);
+    context.flags = coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
 #define RD_I1(rh) rtcIntersect1(scene, &context, (rh))
 #define RD_O1(r) rtcOccluded1(scene, &context, (r))
 #define RD_I8(v, rh) rtcIntersect8((v), scene, &context, (rh))
@@ -208,7 +213,8 @@ static void *rd_bench_work(void *arg) {
 int rd_bench_trace(rd_scene *scene, const float *rays, size_t ray_count, size_t repeat,
                    size_t chunk, int query, int threads, rd_bench_result *out) {
     if (!scene || !rays || !out || ray_count == 0 || chunk == 0 || threads < 1 || threads > 256 ||
-        query < RD_BENCH_INTERSECT1 || query > RD_BENCH_OCCLUDED16)
+        (query & ~RD_BENCH_COHERENT) < RD_BENCH_INTERSECT1 ||
+        (query & ~RD_BENCH_COHERENT) > RD_BENCH_OCCLUDED16)
         return EINVAL;
     rd_bench_job job;
     job.scene = (RTCScene)scene;

@@ -24,6 +24,8 @@ extern "C" {
 #define RD_BENCH_OCCLUDED8 3
 #define RD_BENCH_INTERSECT16 4
 #define RD_BENCH_OCCLUDED16 5
+/* OR'ed into the query: Embree's coherence hint on every call (the default is incoherent). */
+#define RD_BENCH_COHERENT 0x100
 
 /* Measured by rd_bench_trace. */
 typedef struct rd_bench_result {

@@ -11,7 +11,7 @@
 //!
 //! It exists for `benches/rays.rs`; the renderer never calls it.
 
-use super::{is_traceable, sys, Accel};
+use super::{is_traceable, sys, Accel, Coherence};
 use crate::error::{Error, Result};
 use crate::geometry::Ray;
 
@@ -84,15 +84,15 @@ pub struct RawRun {
 }
 
 impl Accel {
-    /// Traces `rays` `repeat` times with `query` in plain C on `threads` fresh threads, in tasks
-    /// of `chunk` consecutive rays handed out in order. Errors if `rays` is empty, `chunk` or
-    /// `threads` is zero, or a thread cannot be started.
+    /// Traces `rays` `repeat` times with `query` and Embree's `coherence` hint in plain C on
+    /// `threads` fresh threads, in tasks of `chunk` consecutive rays handed out in order. Errors
+    /// if `rays` is empty, `chunk` or `threads` is zero, or a thread cannot be started.
     pub fn trace_raw_c(
         &self,
         rays: &RawRays,
         repeat: usize,
         chunk: usize,
-        query: RawQuery,
+        (query, coherence): (RawQuery, Coherence),
         threads: usize,
     ) -> Result<RawRun> {
         let threads = i32::try_from(threads)
@@ -104,6 +104,9 @@ impl Accel {
             RawQuery::Occluded8 => sys::RD_BENCH_OCCLUDED8,
             RawQuery::Intersect16 => sys::RD_BENCH_INTERSECT16,
             RawQuery::Occluded16 => sys::RD_BENCH_OCCLUDED16,
+        } | match coherence {
+            Coherence::Coherent => sys::RD_BENCH_COHERENT,
+            Coherence::Incoherent => 0,
         };
         let mut out = sys::rd_bench_result {
             wall_seconds: 0.0,

@@ -268,11 +268,11 @@ impl Drop for SceneHandle {
 /// `RTC_RAY_QUERY_FLAG_*` in Embree 4); a hint only: the hits are the same either way.
 ///
 /// Coherent for rays from one eye through neighbouring pixels, which Embree then traverses as a
-/// packet to the leaves; incoherent for everything else. Measured on the Cornell box
-/// (`cargo bench --bench rays -- width` with the hint set for every query; docs/performance.md,
-/// "Twenty-first round"): camera rays 16 wide 51.6–63.2 Mrays per CPU-second coherent against
-/// 19.2–19.7 incoherent, but random shadow pairs 5.3–5.8 against 11.3–13.4, and the gather's
-/// real shadow packets made `ir` slower, so only camera rays take it.
+/// packet to the leaves; incoherent for everything else. Raw C, robust build, 1 thread
+/// (`cargo bench --bench rays -- width`; docs/performance.md, "Twenty-first round"): camera rays
+/// in packets of 16 coherent 63.0 Mrays per CPU-second against 19.7 incoherent on the Cornell
+/// box, 5.66 against 3.15 on a million triangles; but random shadow pairs 4.3 against 11.7, and
+/// with the hint the gather's own shadow packets made `ir` slower. So only camera rays take it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Coherence {
     /// Rays from one point through neighbouring directions (a row of pixels).

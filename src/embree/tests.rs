@@ -404,8 +404,14 @@ fn raw_c_baseline_counts_the_wrappers_hits() {
         (RawQuery::Intersect8, hits),
         (RawQuery::Occluded8, occluded),
     ] {
-        for threads in [1, 2] {
-            let run = accel.trace_raw_c(&raw, 3, 1000, query, threads).unwrap();
+        for (threads, coherence) in [
+            (1, Coherence::Incoherent),
+            (2, Coherence::Incoherent),
+            (1, Coherence::Coherent),
+        ] {
+            let run = accel
+                .trace_raw_c(&raw, 3, 1000, (query, coherence), threads)
+                .unwrap();
             assert_eq!(run.hits, 3 * expected, "{query:?}, {threads} threads");
             assert!(run.wall_seconds >= 0.0 && run.cpu_seconds >= 0.0);
         }
@@ -426,14 +432,20 @@ fn raw_c_baseline_rejects_what_it_cannot_trace() {
     assert!(RawRays::new(&[bad]).is_err());
     let raw = RawRays::new(&random_rays(10, 1)).unwrap();
     assert!(accel
-        .trace_raw_c(&raw, 1, 0, RawQuery::Occluded1, 1)
+        .trace_raw_c(&raw, 1, 0, (RawQuery::Occluded1, Coherence::Incoherent), 1)
         .is_err());
     assert!(accel
-        .trace_raw_c(&raw, 1, 4, RawQuery::Occluded1, 0)
+        .trace_raw_c(&raw, 1, 4, (RawQuery::Occluded1, Coherence::Incoherent), 0)
         .is_err());
     let empty = RawRays::new(&[]).unwrap();
     assert!(accel
-        .trace_raw_c(&empty, 1, 4, RawQuery::Occluded1, 1)
+        .trace_raw_c(
+            &empty,
+            1,
+            4,
+            (RawQuery::Occluded1, Coherence::Incoherent),
+            1
+        )
         .is_err());
 }
 
