@@ -24,6 +24,7 @@
 //! whose film, output and per-pass data would not fit (a resumed film is already allocated).
 
 use crate::camera::Camera;
+use crate::embree::{Coherence, Packet16};
 use crate::error::{Error, Result};
 use crate::film::{Film, ImageMetadata};
 use crate::geometry::Ray;
@@ -654,6 +655,7 @@ fn render_passes(
             };
             let (mut row_rays, mut row_streams, mut row_values) =
                 (Vec::new(), Vec::new(), Vec::new());
+            let mut packet = Packet16::new();
             // The row loop in AVX2 + FMA where the CPU has them (`simd`), with the camera ray,
             // the pixel's sample stream and the film update inlined: compiled for baseline
             // x86-64, the row closure held 8.2 % of perf's samples of the path tracer (Cornell
@@ -702,25 +704,66 @@ fn render_passes(
                             } else {
                                 per_pass
                             };
-                            for sample in 0..octet_samples {
-                                let index = (pass * per_pass as u64 + sample as u64)
-                                    .min(u32::MAX as u64)
-                                    as u32;
-                                let (mut streams, rays) =
-                                    camera_octet(sampler, camera, x0, row.y, lanes, index);
-                                let mut out = [Vec3::ZERO; LANES];
-                                integrator.radiance_octet(
-                                    scene,
-                                    data,
-                                    sample,
-                                    &rays[..lanes],
-                                    &mut streams[..lanes],
-                                    &mut counts,
-                                    &mut out[..lanes],
-                                    &mut residual[..lanes],
+                            // Two camera samples' rays of the octet at a time, one coherent
+                            // packet of 16: the rays bench traces camera rays so about twice
+                            // as fast as in coherent packets of 8 (docs/performance.md,
+                            // "Twenty-first round").
+                            let index = |sample: u32| {
+                                (pass * per_pass as u64 + sample as u64).min(u32::MAX as u64) as u32
+                            };
+                            for first_sample in (0..octet_samples).step_by(2) {
+                                let samples = (octet_samples - first_sample).min(2);
+                                let mut octets = [camera_octet(
+                                    sampler,
+                                    camera,
+                                    x0,
+                                    row.y,
+                                    lanes,
+                                    index(first_sample),
+                                ); 2];
+                                if samples == 2 {
+                                    octets[1] = camera_octet(
+                                        sampler,
+                                        camera,
+                                        x0,
+                                        row.y,
+                                        lanes,
+                                        index(first_sample + 1),
+                                    );
+                                }
+                                let mut rays = [Ray::new(Vec3::ZERO, Vec3::Z); 2 * LANES];
+                                for (s, (_, octet_rays)) in
+                                    octets.iter().take(samples as usize).enumerate()
+                                {
+                                    rays[s * lanes..(s + 1) * lanes]
+                                        .copy_from_slice(&octet_rays[..lanes]);
+                                }
+                                let traced = samples as usize * lanes;
+                                let mut hits = [None; 2 * LANES];
+                                scene.intersect16(
+                                    &mut packet,
+                                    &rays[..traced],
+                                    &mut hits[..traced],
+                                    Coherence::Coherent,
                                 );
-                                for (v, o) in values.iter_mut().zip(out) {
-                                    *v += o;
+                                for (s, (streams, _)) in
+                                    octets.iter_mut().take(samples as usize).enumerate()
+                                {
+                                    let lanes_of = s * lanes..(s + 1) * lanes;
+                                    let mut out = [Vec3::ZERO; LANES];
+                                    integrator.radiance_octet(
+                                        scene,
+                                        data,
+                                        first_sample + s as u32,
+                                        (&rays[lanes_of.clone()], Some(&hits[lanes_of])),
+                                        &mut streams[..lanes],
+                                        &mut counts,
+                                        &mut out[..lanes],
+                                        &mut residual[..lanes],
+                                    );
+                                    for (v, o) in values.iter_mut().zip(out) {
+                                        *v += o;
+                                    }
                                 }
                             }
                             for (i, (mut value, residual)) in

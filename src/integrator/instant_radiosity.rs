@@ -641,7 +641,7 @@ impl InstantRadiosity {
             scene,
             pass,
             subset,
-            &[ray],
+            (&[ray], None),
             std::slice::from_mut(stream),
             counts,
             &mut out,
@@ -667,14 +667,17 @@ impl InstantRadiosity {
     /// sums are one gather, whose shadow rays go VPL by VPL from all the lanes' receivers
     /// (`InstantRadiosity::vpl_sums`). Each lane's value is bitwise what it is alone: its
     /// sample values, operations and summation order do not depend on the other lanes.
-    /// `out[i]` is lane i's radiance; `residual[i]` is increased by its residual rays.
+    /// `out[i]` is lane i's radiance; `residual[i]` is increased by its residual rays. The camera
+    /// rays' closest hits are `camera_hits` where the caller traced them (`hits[i]` for
+    /// `rays[i]`: the render loop traces two camera samples of an octet as one coherent packet
+    /// of 16), else one coherent packet here.
     #[allow(clippy::too_many_arguments)]
     pub fn radiance_octet(
         &self,
         scene: &Scene,
         pass: &VplPass,
         subset: usize,
-        rays: &[Ray],
+        (rays, camera_hits): (&[Ray], Option<&[Option<SurfaceHit>]>),
         streams: &mut [SampleStream],
         counts: &mut RayCounts,
         out: &mut [Vec3],
@@ -692,7 +695,8 @@ impl InstantRadiosity {
                         .min(LANES)
                         .min(streams.len())
                         .min(out.len())
-                        .min(residual.len());
+                        .min(residual.len())
+                        .min(camera_hits.map_or(LANES, |h| h.len()));
                     let mut paths: [CameraPath; LANES] =
                         std::array::from_fn(|i| CameraPath::new(rays.get(i)));
                     let mut vertices: [Option<Vertex>; LANES] = [None; LANES];
@@ -704,8 +708,17 @@ impl InstantRadiosity {
                         // The camera rays of neighbouring pixels are coherent: one packet.
                         let mut hits = [None; LANES];
                         if depth == 0 {
-                            let rays: [Ray; LANES] = std::array::from_fn(|i| paths[i].ray);
-                            scene.intersect_batch(&rays[..n], &mut hits[..n], Coherence::Coherent);
+                            match camera_hits {
+                                Some(given) => hits[..n].copy_from_slice(&given[..n]),
+                                None => {
+                                    let rays: [Ray; LANES] = std::array::from_fn(|i| paths[i].ray);
+                                    scene.intersect_batch(
+                                        &rays[..n],
+                                        &mut hits[..n],
+                                        Coherence::Coherent,
+                                    );
+                                }
+                            }
                         }
                         for (((path, vertex), hit), stream) in paths[..n]
                             .iter_mut()

@@ -16,7 +16,7 @@ use crate::camera::Camera;
 use crate::error::Result;
 use crate::geometry::Ray;
 use crate::sampling::{SampleStream, Sampler};
-use crate::scene::Scene;
+use crate::scene::{Scene, SurfaceHit};
 use crate::vpl::VplPass;
 use glam::Vec3;
 
@@ -266,8 +266,9 @@ impl Integrator {
 
     /// Radiance estimates along up to [`LANES`] camera rays of camera sample `sample`, one per
     /// stream: `out[i]` for `rays[i]`, whose residual rays are added to `residual[i]`. Instant
-    /// radiosity traces them as one wavefront (a shared VPL gather); the path tracer one by one
-    /// (the render loop gives it whole rows instead, [`PathTracer::radiance_wavefront`]).
+    /// radiosity traces them as one wavefront (a shared VPL gather), from `camera_hits` where
+    /// the caller traced the rays already; the path tracer one by one, tracing them itself (the
+    /// render loop gives it whole rows instead, [`PathTracer::radiance_wavefront`]).
     /// Either way each value is bitwise what [`Integrator::radiance`] gives it alone.
     ///
     /// Always inlined, as is the path tracer below it: the render loop runs in AVX2 code, and each
@@ -280,7 +281,7 @@ impl Integrator {
         scene: &Scene,
         pass: &PassData,
         sample: u32,
-        rays: &[Ray],
+        (rays, camera_hits): (&[Ray], Option<&[Option<SurfaceHit>]>),
         streams: &mut [SampleStream],
         counts: &mut RayCounts,
         out: &mut [Vec3],
@@ -291,7 +292,7 @@ impl Integrator {
                 scene,
                 v,
                 sample as usize,
-                rays,
+                (rays, camera_hits),
                 streams,
                 counts,
                 out,
