@@ -5,10 +5,10 @@
 //! followed by a raw-C run of each ray kind, whose fastest rates make the baseline), and its
 //! ray counts give the mix: camera rays (one per camera sample), residual rays (the other
 //! closest-hit rays) and shadow rays. The raw-C baseline ([`radiant::embree::baseline`]:
-//! `rtcIntersect8` / `rtcIntersect1` / `rtcOccluded8` called from C on the same BVH, FTZ/DAZ
+//! `rtcIntersect16` / `rtcIntersect1` / `rtcOccluded8` called from C on the same BVH, FTZ/DAZ
 //! once per thread) traces each kind on rays built the way the renderer builds them:
-//! - camera: pixel centres in scanline order, as packets of 8 neighbours with Embree's coherence
-//!   hint (as `radiance_octet` traces them);
+//! - camera: pixel centres in scanline order, as packets of 16 neighbours with Embree's
+//!   coherence hint (the render loop traces two camera samples of an octet so);
 //! - residual: from each camera hit, a cosine-distributed direction bounded by the residual
 //!   range √(|cos θ| / b), single rays;
 //! - shadow: octets of 8 neighbouring camera hits (every 4th row) against the VPLs of pass 0's
@@ -190,7 +190,7 @@ fn main() -> radiant::Result<()> {
                 );
                 best = best.min(s.seconds);
                 for (rate, (rays, query)) in rates.iter_mut().zip([
-                    (&primary, (RawQuery::Intersect8, Coherence::Coherent)),
+                    (&primary, (RawQuery::Intersect16, Coherence::Coherent)),
                     (&residual, (RawQuery::Intersect1, Coherence::Incoherent)),
                     (&shadow, (RawQuery::Occluded8, Coherence::Incoherent)),
                 ]) {
