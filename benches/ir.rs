@@ -8,7 +8,7 @@
 //! `rtcIntersect16` / `rtcIntersect1` / `rtcOccluded8` called from C on the same BVH, FTZ/DAZ
 //! once per thread) traces each kind on rays built the way the renderer builds them:
 //! - camera: pixel centres in scanline order, as packets of 16 neighbours with Embree's
-//!   coherence hint (the render loop traces two camera samples of an octet so);
+//!   coherence hint (the render loop traces two neighbouring octets' camera rays so);
 //! - residual: from each camera hit, a cosine-distributed direction bounded by the residual
 //!   range √(|cos θ| / b), single rays;
 //! - shadow: octets of 8 neighbouring camera hits (every 4th row) against the VPLs of pass 0's

@@ -140,7 +140,8 @@ static uint64_t rd_bench_task(RTCScene scene, int query, const float *f, size_t 
 #else
     struct RTCIntersectContext context;
     rtcInitIntersectContext(&context);
-    context.flags = coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+    context.flags =
+        coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
 #define RD_I1(rh) rtcIntersect1(scene, &context, (rh))
 #define RD_O1(r) rtcOccluded1(scene, &context, (r))
 #define RD_I8(v, rh) rtcIntersect8((v), scene, &context, (rh))

@@ -38,7 +38,9 @@ typedef struct rd_bench_result {
  * on `threads` fresh threads. The work is split into tasks of `chunk` consecutive rays (the last
  * task of a pass may be shorter), handed out through an atomic counter, like a work-stealing
  * pool's chunks. Packet queries fill RTCRayHit8/RTCRay8 (RTCRayHit16/RTCRay16) from the floats
- * of 8 (16) consecutive rays (the tail of a task as inactive lanes). Every ray must be valid for
+ * of 8 (16) consecutive rays (the tail of a task as inactive lanes). `query` is one of the
+ * RD_BENCH_* entry points, with RD_BENCH_COHERENT OR'ed in for Embree's coherence hint on every
+ * call. Every ray must be valid for
  * Embree (the caller's job). The calling thread's float environment is untouched. Returns 0, or
  * an errno value if a thread could not be started, or EINVAL for bad arguments. */
 int rd_bench_trace(rd_scene *scene, const float *rays, size_t ray_count, size_t repeat,

@@ -589,11 +589,12 @@ fn camera_octet(
 
 /// The sample stream and camera ray of camera sample `index` of pixel (x, y), the stream left
 /// after its film dimensions. The octets prefetch the first bounce block's table rows (read
-/// right after their camera packet); the path tracer's row wavefronts do not, since a row's
-/// streams are made long before most of them are read (a prefetch when a lane takes its ray
-/// showed no gain, docs/performance.md, "Twentieth round"). A function, not a closure: it must inline at every call (an
-/// out-of-line closure is compiled for baseline x86-64), and closures in `let` cannot carry
-/// `#[inline(always)]`.
+/// after the pair's camera packet, by the first octet's gather at once, by the second's after
+/// the first octet's); the path tracer's row wavefronts do not, since a row's streams are made
+/// long before most of them are read (a prefetch when a lane takes its ray showed no gain,
+/// docs/performance.md, "Twentieth round"). A function, not a closure: it must inline at
+/// every call (an out-of-line closure is compiled for baseline x86-64), and closures in `let`
+/// cannot carry `#[inline(always)]`.
 #[inline(always)]
 fn camera_lane(
     sampler: &Sampler,
@@ -693,81 +694,79 @@ fn render_passes(
                         }
                         // Octets of neighbouring pixels: their paths of the same camera sample
                         // are traced together (see `Integrator::radiance_octet`).
-                        for x0 in (0..row.width()).step_by(LANES) {
-                            let lanes = (row.width() - x0).min(LANES as u32) as usize;
-                            let mut values = [Vec3::ZERO; LANES];
-                            let mut residual = [0u64; LANES];
+                        // Two neighbouring octets at a time: each camera sample's rays of their
+                        // 16 pixels are one coherent packet (camera rays in coherent packets of
+                        // 16 ran 3.2× as fast as incoherent ones on the Cornell box and 1.8× on
+                        // a million triangles in the rays bench, and 2.2× / 1.15× as fast as
+                        // coherent ones of 8; docs/performance.md, "Twenty-first round").
+                        const PAIR: usize = 2 * LANES;
+                        const _: () = assert!(PAIR == 16, "a pair of octets is one Packet16");
+                        for x0 in (0..row.width()).step_by(PAIR) {
+                            let pixels = (row.width() - x0).min(PAIR as u32) as usize;
+                            // The pair's octets: their first pixel (within the pair) and width.
+                            let octets = [
+                                (0, pixels.min(LANES)),
+                                (LANES, pixels.saturating_sub(LANES)),
+                            ];
+                            let mut values = [Vec3::ZERO; PAIR];
+                            let mut residual = [0u64; PAIR];
                             let octet_samples = if wavefront.is_some() {
                                 let x0 = x0 as usize;
-                                values[..lanes].copy_from_slice(&row_values[x0..x0 + lanes]);
+                                values[..pixels].copy_from_slice(&row_values[x0..x0 + pixels]);
                                 0
                             } else {
                                 per_pass
                             };
-                            // Two camera samples' rays of the octet at a time, one coherent
-                            // packet of 16: the rays bench traces camera rays so about twice
-                            // as fast as in coherent packets of 8 (docs/performance.md,
-                            // "Twenty-first round").
-                            let index = |sample: u32| {
-                                (pass * per_pass as u64 + sample as u64).min(u32::MAX as u64) as u32
-                            };
-                            for first_sample in (0..octet_samples).step_by(2) {
-                                let samples = (octet_samples - first_sample).min(2);
-                                let mut octets = [camera_octet(
-                                    sampler,
-                                    camera,
-                                    x0,
-                                    row.y,
-                                    lanes,
-                                    index(first_sample),
-                                ); 2];
-                                if samples == 2 {
-                                    octets[1] = camera_octet(
-                                        sampler,
-                                        camera,
-                                        x0,
-                                        row.y,
-                                        lanes,
-                                        index(first_sample + 1),
-                                    );
+                            for sample in 0..octet_samples {
+                                let index = (pass * per_pass as u64 + sample as u64)
+                                    .min(u32::MAX as u64)
+                                    as u32;
+                                let mut rays = [Ray::new(Vec3::ZERO, Vec3::Z); PAIR];
+                                let mut streams = [None; 2];
+                                for (&(first, lanes), streams) in octets.iter().zip(&mut streams) {
+                                    if lanes > 0 {
+                                        let (s, r) = camera_octet(
+                                            sampler,
+                                            camera,
+                                            x0 + first as u32,
+                                            row.y,
+                                            lanes,
+                                            index,
+                                        );
+                                        rays[first..first + lanes].copy_from_slice(&r[..lanes]);
+                                        *streams = Some(s);
+                                    }
                                 }
-                                let mut rays = [Ray::new(Vec3::ZERO, Vec3::Z); 2 * LANES];
-                                for (s, (_, octet_rays)) in
-                                    octets.iter().take(samples as usize).enumerate()
-                                {
-                                    rays[s * lanes..(s + 1) * lanes]
-                                        .copy_from_slice(&octet_rays[..lanes]);
-                                }
-                                let traced = samples as usize * lanes;
-                                let mut hits = [None; 2 * LANES];
+                                let mut hits = [None; PAIR];
                                 scene.intersect16(
                                     &mut packet,
-                                    &rays[..traced],
-                                    &mut hits[..traced],
+                                    &rays[..pixels],
+                                    &mut hits[..pixels],
                                     Coherence::Coherent,
                                 );
-                                for (s, (streams, _)) in
-                                    octets.iter_mut().take(samples as usize).enumerate()
-                                {
-                                    let lanes_of = s * lanes..(s + 1) * lanes;
+                                for (&(first, lanes), streams) in octets.iter().zip(&mut streams) {
+                                    let Some(streams) = streams else {
+                                        continue;
+                                    };
+                                    let octet = first..first + lanes;
                                     let mut out = [Vec3::ZERO; LANES];
                                     integrator.radiance_octet(
                                         scene,
                                         data,
-                                        first_sample + s as u32,
-                                        (&rays[lanes_of.clone()], Some(&hits[lanes_of])),
+                                        sample,
+                                        (&rays[octet.clone()], Some(&hits[octet.clone()])),
                                         &mut streams[..lanes],
                                         &mut counts,
                                         &mut out[..lanes],
-                                        &mut residual[..lanes],
+                                        &mut residual[octet.clone()],
                                     );
-                                    for (v, o) in values.iter_mut().zip(out) {
+                                    for (v, o) in values[octet].iter_mut().zip(out) {
                                         *v += o;
                                     }
                                 }
                             }
                             for (i, (mut value, residual)) in
-                                values.into_iter().zip(residual).take(lanes).enumerate()
+                                values.into_iter().zip(residual).take(pixels).enumerate()
                             {
                                 let x = x0 + i as u32;
                                 // The pixel's pass value: the mean of its camera samples of this

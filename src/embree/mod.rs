@@ -40,10 +40,11 @@
 //!   transposition into packets and the `Option<Hit>` per ray: together 1–3 ns per ray.
 //! - **Batches** ([`Accel::intersect_batch`], [`Accel::occluded_batch`]) are traced as packets of
 //!   8 (`rtcIntersect8`/`rtcOccluded8`, native on AVX2 and present in Embree 3 and 4; streams
-//!   exist only in Embree 3). Packets win most on coherent rays (VPL gather, camera rays); the
-//!   camera rays also carry Embree's coherence hint ([`Coherence`]).
+//!   exist only in Embree 3). Packets win most on coherent rays (VPL gather, camera rays).
 //!   [`Packet16`] is one 16-wide packet filled lane by lane (`rtcIntersect16`/`rtcOccluded16`):
-//!   the path tracer's wavefront, whose 16 lanes are 16 independent paths.
+//!   the path tracer's wavefront, whose 16 lanes are 16 independent paths, and both
+//!   integrators' camera rays, 16 neighbouring pixels at a time with Embree's coherence hint
+//!   ([`Coherence`]).
 //! - **Build options.** See [`BuildOptions::default`] for the measured cost of robust mode.
 //! - Left out deliberately: instancing, motion blur, filter functions, user geometry, quads and
 //!   curves; the renderer needs triangles only.
@@ -265,7 +266,9 @@ impl Drop for SceneHandle {
 }
 
 /// Embree's hint on how a packet's rays relate (`RTC_INTERSECT_CONTEXT_FLAG_*` in Embree 3,
-/// `RTC_RAY_QUERY_FLAG_*` in Embree 4); a hint only: the hits are the same either way.
+/// `RTC_RAY_QUERY_FLAG_*` in Embree 4); a hint only: the hits are the same either way up to
+/// exact ties between overlapping triangles, which the coherent kernel may break otherwise (it
+/// does on the stiff suite's coincident faces, `degenerate-triangles`).
 ///
 /// Coherent for rays from one eye through neighbouring pixels, which Embree then traverses as a
 /// packet to the leaves; incoherent for everything else. Raw C, robust build, 1 thread
@@ -731,7 +734,8 @@ impl Accel {
 
 /// Sixteen rays in Embree's 16-wide layout, written lane by lane and traced as one packet
 /// ([`Accel::intersect16`], [`Accel::occluded16`]): the path tracer's wavefront
-/// (`integrator::path`), whose lanes are 16 independent paths. A new packet has every lane
+/// (`integrator::path`), whose lanes are 16 independent paths, and the camera rays of 16
+/// neighbouring pixels (the wavefront's, and two octets' in `render`). A new packet has every lane
 /// inactive; a lane set to an untraceable ray stays inactive (a miss, not occluded).
 #[derive(Clone)]
 pub struct Packet16 {

@@ -259,6 +259,13 @@ fn packets_of_16_equal_single_rays() {
 fn packets_of_16_answer_as_single_rays(coherence: Coherence) {
     let accel = small_mesh();
     let mut rays = random_rays(16 * 150, 13);
+    // And rays as a camera traces them, the packets the coherence hint is for: from one eye
+    // outside the cubes through a 48 × 30 grid of pixels, rows of 16 neighbours.
+    let eye = Vec3::new(0.5, 0.45, -1.5);
+    rays.extend((0..48 * 30).map(|i| {
+        let (x, y) = ((i % 48) as f32 / 48.0 - 0.5, (i / 48) as f32 / 30.0 - 0.5);
+        Ray::new(eye, Vec3::new(x, y, 1.2))
+    }));
     // Untraceable rays at a few lanes (release builds: debug builds assert against them).
     if cfg!(not(debug_assertions)) {
         for i in (5..rays.len()).step_by(37) {
@@ -412,7 +419,11 @@ fn raw_c_baseline_counts_the_wrappers_hits() {
             let run = accel
                 .trace_raw_c(&raw, 3, 1000, (query, coherence), threads)
                 .unwrap();
-            assert_eq!(run.hits, 3 * expected, "{query:?}, {threads} threads");
+            assert_eq!(
+                run.hits,
+                3 * expected,
+                "{query:?}, {coherence:?}, {threads} threads"
+            );
             assert!(run.wall_seconds >= 0.0 && run.cpu_seconds >= 0.0);
         }
     }

@@ -103,7 +103,7 @@ use super::gather::{
 use super::residual_reach::ResidualReach;
 use super::{contributes, IrSettings, RayCounts};
 use crate::camera::Camera;
-use crate::embree::{Coherence, SegmentPackets};
+use crate::embree::{Coherence, Packet16, SegmentPackets};
 use crate::error::{Error, Result};
 use crate::geometry::{offset_ray_origin, Frame, Ray};
 use crate::material::lobes::DEFAULT_NEAR_SPECULAR_EXPONENT;
@@ -251,7 +251,9 @@ struct Weights {
     chain: Option<f32>,
 }
 
-/// Camera paths traced together by [`InstantRadiosity::radiance_octet`] (one packet's width).
+/// Camera paths traced together by [`InstantRadiosity::radiance_octet`] (one 8-wide packet's
+/// width for its later vertices; the render loop traces two octets' camera rays as one packet
+/// of 16).
 pub const LANES: usize = 8;
 
 /// One camera path between the stages of the wavefront.
@@ -665,12 +667,14 @@ impl InstantRadiosity {
     ///
     /// The paths advance together, a vertex at a time (a wavefront of up to 8 lanes): their VPL
     /// sums are one gather, whose shadow rays go VPL by VPL from all the lanes' receivers
-    /// (`InstantRadiosity::vpl_sums`). Each lane's value is bitwise what it is alone: its
-    /// sample values, operations and summation order do not depend on the other lanes.
+    /// (`InstantRadiosity::vpl_sums`). Each lane's value is bitwise what it is alone, given its
+    /// camera ray's hit: its sample values, operations and summation order do not depend on
+    /// the other lanes (the hit itself may, at an exact tie between overlapping triangles,
+    /// depend on the packet it was traced in: see `embree::Coherence`).
     /// `out[i]` is lane i's radiance; `residual[i]` is increased by its residual rays. The camera
-    /// rays' closest hits are `camera_hits` where the caller traced them (`hits[i]` for
-    /// `rays[i]`: the render loop traces two camera samples of an octet as one coherent packet
-    /// of 16), else one coherent packet here.
+    /// rays' closest hits are `camera_hits[i]` for `rays[i]` where the caller traced them (the
+    /// render loop traces two neighbouring octets' camera rays as one coherent packet of 16),
+    /// else one coherent packet of 16 here.
     #[allow(clippy::too_many_arguments)]
     pub fn radiance_octet(
         &self,
@@ -705,14 +709,19 @@ impl InstantRadiosity {
                         if live == 0 {
                             break;
                         }
-                        // The camera rays of neighbouring pixels are coherent: one packet.
+                        // The camera rays of neighbouring pixels are coherent: one packet, as
+                        // the render loop traces them.
                         let mut hits = [None; LANES];
                         if depth == 0 {
                             match camera_hits {
-                                Some(given) => hits[..n].copy_from_slice(&given[..n]),
+                                Some(given) => {
+                                    debug_assert_eq!(given.len(), rays.len(), "a hit per ray");
+                                    hits[..n].copy_from_slice(&given[..n]);
+                                }
                                 None => {
                                     let rays: [Ray; LANES] = std::array::from_fn(|i| paths[i].ray);
-                                    scene.intersect_batch(
+                                    scene.intersect16(
+                                        &mut Packet16::new(),
                                         &rays[..n],
                                         &mut hits[..n],
                                         Coherence::Coherent,

@@ -269,7 +269,9 @@ impl Integrator {
     /// radiosity traces them as one wavefront (a shared VPL gather), from `camera_hits` where
     /// the caller traced the rays already; the path tracer one by one, tracing them itself (the
     /// render loop gives it whole rows instead, [`PathTracer::radiance_wavefront`]).
-    /// Either way each value is bitwise what [`Integrator::radiance`] gives it alone.
+    /// Either way each value is bitwise what [`Integrator::radiance`] gives it alone where
+    /// Embree's packets give the same hits (all but exact ties between overlapping triangles,
+    /// `embree::Coherence`).
     ///
     /// Always inlined, as is the path tracer below it: the render loop runs in AVX2 code, and each
     /// out-of-line baseline x86-64 layer between it and the integrator's own AVX2 code costs a
@@ -299,6 +301,7 @@ impl Integrator {
                 residual,
             ),
             _ => {
+                debug_assert!(camera_hits.is_none(), "the path tracer traces its own rays");
                 for (((ray, stream), o), r) in rays
                     .iter()
                     .zip(streams.iter_mut())

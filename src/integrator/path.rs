@@ -172,10 +172,10 @@ impl PathTracer {
         let mut paths = [CameraPath::new(Ray::new(Vec3::ZERO, Vec3::Z)); WAVEFRONT];
         let mut packet = crate::embree::Packet16::new();
         // The camera rays' hits, 16 rays at a time ahead of the lanes that take them: rays of
-        // neighbouring pixels, traced with Embree's coherence hint, which more than doubles
-        // their rate (`Coherence`), while the lanes' bounces stay incoherent packets.
+        // neighbouring pixels, traced with Embree's coherence hint, which makes them 3.2× as
+        // fast on the Cornell box and 1.8× on a million triangles (`Coherence`), while the
+        // lanes' bounces stay incoherent packets.
         let mut camera_hits = [None; WAVEFRONT];
-        let mut camera_first = 0;
         loop {
             // The lanes' rays, free lanes refilled first (in lane order: deterministic); a
             // refilled lane's hit is its camera ray's.
@@ -186,8 +186,7 @@ impl PathTracer {
             let (mut m, mut w) = (0, 0);
             for l in 0..WAVEFRONT {
                 if slot[l] == FREE && next < n {
-                    if next == camera_first + WAVEFRONT || next == 0 {
-                        camera_first = next;
+                    if next % WAVEFRONT == 0 {
                         let end = n.min(next + WAVEFRONT);
                         counts.closest += (end - next) as u64;
                         scene.intersect16(
@@ -199,7 +198,7 @@ impl PathTracer {
                     }
                     slot[l] = next;
                     paths[l] = CameraPath::new(rays[next]);
-                    hits[m] = camera_hits[next - camera_first];
+                    hits[m] = camera_hits[next % WAVEFRONT];
                     next += 1;
                     lane_of[m] = l;
                     m += 1;
@@ -681,7 +680,8 @@ mod tests {
     /// alone gets ([`PathTracer::radiance`]), for wavefronts shorter and longer than its lanes,
     /// with and without a depth cap (whose capped paths are counted alike). The lanes' own
     /// arithmetic is the scalar vertex's by construction; the hits are bitwise the same only
-    /// because Embree's 16-wide kernel gives its single-ray kernel's hits, as Debian 12's
+    /// because Embree's 16-wide kernels (coherent for the camera rays, incoherent for the
+    /// bounces) give its single-ray kernel's hits, as Debian 12's
     /// Embree 3.13.5 does (`embree::tests::packets_of_16_equal_single_rays` prints how many of
     /// its hits agree bitwise, and asserts only the same triangles and t to 1e-5): a library
     /// whose kernels round differently fails here.
@@ -696,6 +696,7 @@ mod tests {
                 (PathTracer::new(None), w * h),
                 (PathTracer::new(None), 1),
                 (PathTracer::new(None), WAVEFRONT as u32 + 1),
+                (PathTracer::new(None), 3 * WAVEFRONT as u32 + 5),
                 (PathTracer::new(Some(3)), w * h),
                 (PathTracer::new(Some(0)), 5),
             ] {

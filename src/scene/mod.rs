@@ -317,8 +317,8 @@ impl Scene {
     }
 
     /// `hits[l] = self.intersect(&rays[l])` for up to 16 rays, traced as one 16-wide packet
-    /// with Embree's `coherence` hint (the path tracer's wavefront and its camera rays); through
-    /// `packet`, the caller's, whose lanes past `rays.len()` are made inactive.
+    /// with Embree's `coherence` hint (the path tracer's wavefront, and both integrators' camera
+    /// rays); through `packet`, the caller's, whose lanes past `rays.len()` are made inactive.
     #[inline(always)]
     pub fn intersect16(
         &self,
@@ -328,18 +328,13 @@ impl Scene {
         coherence: Coherence,
     ) {
         let n = rays.len().min(hits.len()).min(16);
-        if self.cutouts {
-            for (h, ray) in hits[..n].iter_mut().zip(rays) {
-                *h = self.intersect(ray);
-            }
-            return;
-        }
         packet.load(&rays[..n]);
         self.accel.intersect16(packet, coherence);
         for (lane, (h, ray)) in hits[..n].iter_mut().zip(rays).enumerate() {
+            // Cut-away surfaces are passed through ray by ray, as in `intersect_batch`.
             *h = packet
                 .hit(lane)
-                .map(|hit| self.surface_hit(ray, hit.prim_id, hit.u, hit.v, hit.t));
+                .and_then(|hit| self.resolve_cutouts(ray, &hit));
         }
     }
 
