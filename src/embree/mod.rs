@@ -788,39 +788,35 @@ impl Packet16 {
     /// before the query, `deactivate_untraceable`), asserted in debug builds as for single rays.
     #[inline(always)]
     pub fn load(&mut self, rays: &[Ray]) {
-        for lane in 0..16 {
-            match rays.get(lane) {
-                Some(ray) => {
-                    debug_assert!(
-                        is_traceable(ray),
-                        "untraceable ray handed to Embree: {ray:?}"
-                    );
-                    self.set(lane, ray);
-                }
-                None => self.set(lane, &INACTIVE_LANE),
-            }
+        // The rays padded to 16 first, then each field written for all lanes in one loop
+        // without a branch, which the compiler turns into a transposition (lane by lane, with
+        // a branch on the ray count, the loads were 3.8 % of the path tracer's time in perf).
+        let mut padded = [INACTIVE_LANE; 16];
+        let n = rays.len().min(16);
+        padded[..n].copy_from_slice(&rays[..n]);
+        for ray in &padded[..n] {
+            debug_assert!(
+                is_traceable(ray),
+                "untraceable ray handed to Embree: {ray:?}"
+            );
         }
-    }
-
-    /// Lane `lane` (< 16) carries `ray`, with no hit yet.
-    #[inline(always)]
-    fn set(&mut self, lane: usize, ray: &Ray) {
-        let r = ray;
         let p = &mut self.raw;
-        p.ray.org_x[lane] = r.origin.x;
-        p.ray.org_y[lane] = r.origin.y;
-        p.ray.org_z[lane] = r.origin.z;
-        p.ray.tnear[lane] = r.t_min;
-        p.ray.dir_x[lane] = r.dir.x;
-        p.ray.dir_y[lane] = r.dir.y;
-        p.ray.dir_z[lane] = r.dir.z;
-        p.ray.tfar[lane] = r.t_max;
-        p.hit.geom_id[lane] = sys::RD_INVALID_ID;
-        p.hit.inst_id[lane] = sys::RD_INVALID_ID;
+        for (lane, r) in padded.iter().enumerate() {
+            p.ray.org_x[lane] = r.origin.x;
+            p.ray.org_y[lane] = r.origin.y;
+            p.ray.org_z[lane] = r.origin.z;
+            p.ray.tnear[lane] = r.t_min;
+            p.ray.dir_x[lane] = r.dir.x;
+            p.ray.dir_y[lane] = r.dir.y;
+            p.ray.dir_z[lane] = r.dir.z;
+            p.ray.tfar[lane] = r.t_max;
+        }
+        p.hit.geom_id = [sys::RD_INVALID_ID; 16];
+        p.hit.inst_id = [sys::RD_INVALID_ID; 16];
     }
 
     /// Every lane that [`is_traceable`] refuses made inactive (`tnear > tfar`), in one loop
-    /// over the lanes that the compiler vectorises (lane by lane in `set`, the test was 2 % of
+    /// over the lanes that the compiler vectorises (lane by lane as each ray was set, the test was 2 % of
     /// the path tracer's time in perf).
     #[inline(always)]
     fn deactivate_untraceable(&mut self) {
@@ -868,7 +864,7 @@ impl Accel {
         packet.deactivate_untraceable();
         // SAFETY: the scene is committed and live for `&self`; `packet.raw` is a 64-byte-aligned
         // `RTCRayHit16` (layout checked by the shim's _Static_asserts) whose every input field
-        // is set (`Packet16::new` and `set`); Embree writes only inside it.
+        // is set (`Packet16::new` and `load`); Embree writes only inside it.
         unsafe { sys::rd_intersect16(self.scene.0.as_ptr(), &mut packet.raw, coherence.coherent()) }
     }
 
