@@ -177,54 +177,58 @@ impl PathTracer {
         // lanes' bounces stay incoherent packets.
         let mut camera_hits = [None; WAVEFRONT];
         loop {
-            // The lanes' rays, free lanes refilled first (in lane order: deterministic); a
-            // refilled lane's hit is its camera ray's.
+            // The step's vertices: `lane_of[j]` is the lane of the j-th. First the lanes whose
+            // paths go on (their rays are the step's packet), then the free lanes refilled in
+            // lane order (deterministic), a refilled lane's hit its camera ray's. Both lists
+            // are built without a branch per lane: whether a lane is free is as unpredictable
+            // as whether its path ended, and the branches on it were the wavefront's hottest
+            // lines in perf.
             let mut lane_of = [0usize; WAVEFRONT];
-            let mut hits = [None; WAVEFRONT];
             let mut wave = [Ray::new(Vec3::ZERO, Vec3::Z); WAVEFRONT];
-            let mut wave_of = [0usize; WAVEFRONT];
-            let (mut m, mut w) = (0, 0);
+            let mut free = [0usize; WAVEFRONT];
+            let (mut w, mut f) = (0, 0);
             for l in 0..WAVEFRONT {
-                if slot[l] == FREE && next < n {
-                    if next % WAVEFRONT == 0 {
-                        let end = n.min(next + WAVEFRONT);
-                        counts.closest += (end - next) as u64;
-                        scene.intersect16(
-                            &mut packet,
-                            &rays[next..end],
-                            &mut camera_hits[..end - next],
-                            Coherence::Coherent,
-                        );
-                    }
-                    slot[l] = next;
-                    paths[l] = CameraPath::new(rays[next]);
-                    hits[m] = camera_hits[next % WAVEFRONT];
-                    next += 1;
-                    lane_of[m] = l;
-                    m += 1;
-                } else if slot[l] != FREE {
-                    lane_of[m] = l;
-                    wave[w] = paths[l].ray;
-                    wave_of[w] = m;
-                    w += 1;
-                    m += 1;
-                }
+                let busy = slot[l] != FREE;
+                lane_of[w] = l;
+                wave[w] = paths[l].ray;
+                free[f] = l;
+                w += busy as usize;
+                f += !busy as usize;
             }
-            if m == 0 {
-                break;
-            }
+            let mut hits = [None; WAVEFRONT];
             if w > 0 {
                 counts.closest += w as u64;
-                let mut traced = [None; WAVEFRONT];
                 scene.intersect16(
                     &mut packet,
                     &wave[..w],
-                    &mut traced[..w],
+                    &mut hits[..w],
                     Coherence::Incoherent,
                 );
-                for (t, hit) in traced[..w].iter().enumerate() {
-                    hits[wave_of[t]] = *hit;
+            }
+            let mut m = w;
+            for &l in &free[..f] {
+                if next == n {
+                    break;
                 }
+                if next % WAVEFRONT == 0 {
+                    let end = n.min(next + WAVEFRONT);
+                    counts.closest += (end - next) as u64;
+                    scene.intersect16(
+                        &mut packet,
+                        &rays[next..end],
+                        &mut camera_hits[..end - next],
+                        Coherence::Coherent,
+                    );
+                }
+                slot[l] = next;
+                paths[l] = CameraPath::new(rays[next]);
+                hits[m] = camera_hits[next % WAVEFRONT];
+                lane_of[m] = l;
+                next += 1;
+                m += 1;
+            }
+            if m == 0 {
+                break;
             }
             let mut segments = [Ray::new(Vec3::ZERO, Vec3::Z); WAVEFRONT];
             let mut through = [Vec3::ZERO; WAVEFRONT];
@@ -290,12 +294,12 @@ impl PathTracer {
                     paths[segment_lane[i]].radiance += through[i];
                 }
             }
+            // Every busy lane's estimate so far goes to its output, the last write of a path
+            // being its final value; a lane whose path ended is freed. No branch per lane.
             for j in 0..m {
-                if ends[j] {
-                    let l = lane_of[j];
-                    out[slot[l]] = paths[l].radiance;
-                    slot[l] = FREE;
-                }
+                let l = lane_of[j];
+                out[slot[l]] = paths[l].radiance;
+                slot[l] = if ends[j] { FREE } else { slot[l] };
             }
         }
     }
