@@ -373,7 +373,7 @@ fn trace(pool: &rayon::ThreadPool, accel: &Accel, rays: &RaySet, q: Query, mode:
                     }
                     (Query::Intersect, Mode::Batch) => {
                         let hits = &mut hits[..chunk.len()];
-                        accel.intersect_batch(chunk, hits, Coherence::Incoherent);
+                        accel.intersect_batch(chunk, hits);
                         hits.iter().filter(|h| h.is_some()).count()
                     }
                     // `ir`'s gather: segments pushed straight into packets, one call.

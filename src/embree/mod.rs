@@ -636,13 +636,12 @@ impl Accel {
         unsafe { sys::rd_occluded1(self.scene.0.as_ptr(), &mut r) }
     }
 
-    /// `hits[i] = self.intersect(&rays[i])` for all i, traced as packets of 8 with Embree's
-    /// `coherence` hint.
+    /// `hits[i] = self.intersect(&rays[i])` for all i, traced as packets of 8.
     ///
     /// # Panics
     /// If the slices differ in length (a caller bug, like `copy_from_slice`).
     #[inline]
-    pub fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<Hit>], coherence: Coherence) {
+    pub fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
         assert_eq!(
             rays.len(),
             hits.len(),
@@ -669,7 +668,7 @@ impl Accel {
                     self.scene.0.as_ptr(),
                     packets.as_mut_ptr().cast::<sys::rd_rayhit8>(),
                     count,
-                    coherence.coherent(),
+                    false,
                 )
             };
             for (hits, p) in hits.chunks_mut(8).zip(&packets[..count]) {

@@ -209,7 +209,7 @@ fn untraceable_rays_miss_in_every_query() {
     }
     let mut hits = [None; 2];
     let mut occ = [true; 2];
-    accel.intersect_batch(&bad, &mut hits, Coherence::Incoherent);
+    accel.intersect_batch(&bad, &mut hits);
     accel.occluded_batch(&bad, &mut occ);
     assert_eq!(hits, [None, None]);
     assert_eq!(occ, [false, false]);
@@ -222,7 +222,7 @@ fn batches_equal_single_rays() {
     let rays = random_rays(3001, 7);
     let mut hits = vec![None; rays.len()];
     let mut occ = vec![false; rays.len()];
-    accel.intersect_batch(&rays, &mut hits, Coherence::Incoherent);
+    accel.intersect_batch(&rays, &mut hits);
     accel.occluded_batch(&rays, &mut occ);
     let mut n_hits = 0;
     for (i, r) in rays.iter().enumerate() {
@@ -481,7 +481,7 @@ fn untraceable_lanes_do_not_disturb_their_packet() {
         .collect();
     let mut hits = vec![None; rays.len()];
     let mut occ = vec![false; rays.len()];
-    accel.intersect_batch(&rays, &mut hits, Coherence::Incoherent);
+    accel.intersect_batch(&rays, &mut hits);
     accel.occluded_batch(&rays, &mut occ);
     for (i, (h, o)) in hits.iter().zip(&occ).enumerate() {
         let traceable = i % 3 != 1;

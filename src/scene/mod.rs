@@ -295,27 +295,6 @@ impl Scene {
         self.resolve_cutouts(ray, &hit)
     }
 
-    /// Closest hits of many rays (batched through Embree where that is faster, with its
-    /// `coherence` hint).
-    #[inline]
-    pub fn intersect_batch(
-        &self,
-        rays: &[Ray],
-        hits: &mut [Option<SurfaceHit>],
-        coherence: Coherence,
-    ) {
-        // Embree's hits go through a stack buffer, a chunk at a time: no allocation per call.
-        const CHUNK: usize = 64;
-        let mut raw = [None; CHUNK];
-        for (rays, hits) in rays.chunks(CHUNK).zip(hits.chunks_mut(CHUNK)) {
-            let raw = &mut raw[..rays.len()];
-            self.accel.intersect_batch(rays, raw, coherence);
-            for ((out, h), ray) in hits.iter_mut().zip(raw.iter()).zip(rays) {
-                *out = h.and_then(|h| self.resolve_cutouts(ray, &h));
-            }
-        }
-    }
-
     /// `hits[l] = self.intersect(&rays[l])` for up to 16 rays, traced as one 16-wide packet
     /// with Embree's `coherence` hint (the path tracer's wavefront, and both integrators' camera
     /// rays); through `packet`, the caller's, whose lanes past `rays.len()` are made inactive.
@@ -331,7 +310,7 @@ impl Scene {
         packet.load(&rays[..n]);
         self.accel.intersect16(packet, coherence);
         for (lane, (h, ray)) in hits[..n].iter_mut().zip(rays).enumerate() {
-            // Cut-away surfaces are passed through ray by ray, as in `intersect_batch`.
+            // Cut-away surfaces are passed through ray by ray, as in `Scene::intersect`.
             *h = packet
                 .hit(lane)
                 .and_then(|hit| self.resolve_cutouts(ray, &hit));
