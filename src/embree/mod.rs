@@ -270,8 +270,10 @@ impl Drop for SceneHandle {
 /// exact ties between overlapping triangles, which the coherent kernel may break otherwise (it
 /// does on the stiff suite's coincident faces, `degenerate-triangles`).
 ///
-/// Coherent for rays from one eye through neighbouring pixels, which Embree then traverses as a
-/// packet to the leaves; incoherent for everything else. Raw C, robust build, 1 thread
+/// Coherent for rays from one eye through neighbouring pixels: Embree then traverses the
+/// packet's rays of one direction octant together, culling nodes by their common frustum
+/// (`intersectCoherent` in its hybrid kernels), where incoherent packets fall back to single
+/// rays as they diverge; incoherent for everything else. Raw C, robust build, 1 thread
 /// (`cargo bench --bench rays -- width`; docs/performance.md, "Twenty-first round"): camera rays
 /// in packets of 16 coherent 63.0 Mrays per CPU-second against 19.7 incoherent on the Cornell
 /// box, 5.66 against 3.15 on a million triangles; but random shadow pairs 4.3 against 11.7, and
